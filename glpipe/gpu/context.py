@@ -1,0 +1,116 @@
+"""Headless OpenGL contexts: EGL through moderngl first, OSMesa as the fallback.
+
+Choose with ``gl_context("egl" | "osmesa" | "auto")``, the ``--gl`` option or the GLPIPE_GL
+variable. One context per process is created and then reused by every render.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from ..errors import ContextError
+
+GL_KINDS = ("auto", "egl", "osmesa")
+REQUIRED_GL = 330
+GL_SHADING_LANGUAGE_VERSION = 0x8B8C
+PACKAGES = {"egl": "libegl1 libegl-mesa0 libgl1-mesa-dri", "osmesa": "libosmesa6"}
+
+_contexts: dict[str, "GLContext"] = {}
+
+
+@dataclass
+class GLContext:
+    """A current moderngl context and how it was made (``kind`` is "egl" or "osmesa")."""
+
+    ctx: object
+    kind: str
+
+    def gl_string(self, name: int) -> str | None:
+        """glGetString(name), which moderngl does not expose (e.g. the GLSL version)."""
+        import ctypes
+
+        if self.kind == "osmesa":
+            address = self.ctx.extra["osmesa_loader"].load_opengl_function("glGetString")
+        else:
+            lib = ctypes.CDLL("libEGL.so.1")
+            lib.eglGetProcAddress.restype = ctypes.c_void_p
+            lib.eglGetProcAddress.argtypes = [ctypes.c_char_p]
+            address = lib.eglGetProcAddress(b"glGetString")
+        if not address:
+            return None
+        value = ctypes.CFUNCTYPE(ctypes.c_char_p, ctypes.c_uint)(address)(name)
+        return value.decode() if value else None
+
+    def info(self) -> dict:
+        """What ``glpipe info`` prints: vendor, renderer, versions and the limits users hit."""
+        info = self.ctx.info
+        return {
+            "context": self.kind,
+            "vendor": info.get("GL_VENDOR"),
+            "renderer": info.get("GL_RENDERER"),
+            "version": info.get("GL_VERSION"),
+            "glsl_version": self.gl_string(GL_SHADING_LANGUAGE_VERSION),
+            "max_texture_size": info.get("GL_MAX_TEXTURE_SIZE"),
+            "max_renderbuffer_size": info.get("GL_MAX_RENDERBUFFER_SIZE"),
+            "max_viewport_dims": list(info.get("GL_MAX_VIEWPORT_DIMS", ())),
+            "max_samples": info.get("GL_MAX_SAMPLES"),
+        }
+
+    @property
+    def max_size(self) -> int:
+        """Largest framebuffer side this context renders."""
+        info = self.ctx.info
+        return int(min(info.get("GL_MAX_RENDERBUFFER_SIZE", 0), *info.get("GL_MAX_VIEWPORT_DIMS", (1 << 30,))))
+
+
+def _create_egl():
+    import moderngl
+
+    return moderngl.create_context(standalone=True, backend="egl", require=REQUIRED_GL)
+
+
+def _create_osmesa():
+    import moderngl
+
+    from .osmesa import OSMesaLoader
+
+    loader = OSMesaLoader(REQUIRED_GL // 100, (REQUIRED_GL // 10) % 10)
+    moderngl.init_context(loader)
+    ctx = moderngl.get_context()
+    ctx.extra = {"osmesa_loader": loader}  # keeps the OSMesa context alive with moderngl's
+    if ctx.version_code < REQUIRED_GL:
+        raise OSError(f"OpenGL {ctx.version_code} is below the required {REQUIRED_GL}")
+    return ctx
+
+
+_CREATORS = {"egl": _create_egl, "osmesa": _create_osmesa}
+
+
+def requested_kind(kind: str | None = None) -> str:
+    """The context kind asked for: the argument, else GLPIPE_GL, else "auto"."""
+    kind = kind or os.environ.get("GLPIPE_GL") or "auto"
+    if kind not in GL_KINDS:
+        raise ContextError(f"GLPIPE_GL/--gl: expected one of {', '.join(GL_KINDS)}, got {kind!r}")
+    return kind
+
+
+def gl_context(kind: str | None = None) -> GLContext:
+    """The process's GL context of ``kind``; created on first use. Raises ContextError."""
+    kind = requested_kind(kind)
+    if kind in _contexts:
+        return _contexts[kind]
+    if kind == "auto" and _contexts:
+        return next(iter(_contexts.values()))
+    tried = []
+    for candidate in (("egl", "osmesa") if kind == "auto" else (kind,)):
+        try:
+            context = GLContext(_CREATORS[candidate](), candidate)
+        except Exception as exc:  # each library fails in its own way; all mean "not available"
+            reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            tried.append(f"{candidate.upper()}: {reason} (Debian: {PACKAGES[candidate]})")
+            continue
+        _contexts[candidate] = context
+        if kind == "auto":
+            _contexts["auto"] = context
+        return context
+    raise ContextError("no OpenGL context: tried " + "; ".join(tried))

@@ -1,0 +1,159 @@
+"""GLSL from files: ``#include "x.glsl"`` resolved recursively, ``#line`` so errors point home.
+
+The loader emits ``#line N S`` around every included file, where S indexes a table of source
+files. The driver's messages then carry (S, N), which map back to ``path:line`` of the user's file.
+"""
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from ..errors import ShaderError
+
+_INCLUDE = re.compile(r'^\s*#\s*include\s+[<"]([^">]+)[">]\s*(//.*)?$')
+_VERSION = re.compile(r"^\s*#\s*version\b")
+# Mesa: "0:12(5): error: ..."   NVIDIA: "0(12) : error C0000: ..."   AMD/Intel: "ERROR: 0:12: ..."
+_MESSAGE_FORMS = (
+    re.compile(r"^\s*(?P<src>\d+):(?P<line>\d+)\(\d+\):\s*(?P<kind>error|warning)\s*:?\s*(?P<msg>.*)$", re.I),
+    re.compile(r"^\s*(?P<src>\d+)\((?P<line>\d+)\)\s*:\s*(?P<kind>error|warning)\s*\w*:\s*(?P<msg>.*)$", re.I),
+    re.compile(r"^\s*(?P<kind>ERROR|WARNING):\s*(?P<src>\d+):(?P<line>\d+):\s*(?P<msg>.*)$"),
+)
+
+
+def shader_dir() -> Path:
+    """Folder of the GLSL files shipped with glpipe (``shaders/`` in the source tree)."""
+    return Path(str(resources.files("glpipe.shaders")))
+
+
+def display_path(path: Path) -> str:
+    """How a shader file is named in messages: ``shaders/x.glsl`` for shipped ones, else relative."""
+    path = Path(path)
+    try:
+        return str(Path("shaders") / path.resolve().relative_to(shader_dir().resolve()))
+    except ValueError:
+        pass
+    try:
+        return os.path.relpath(path)
+    except ValueError:
+        return str(path)
+
+
+@dataclass(frozen=True)
+class ShaderSource:
+    """Preprocessed GLSL: ``text`` for the driver and ``files[S]`` for source-string number S."""
+
+    text: str
+    files: tuple[Path, ...]
+
+    def map_log(self, log: str) -> list[str]:
+        """Driver log lines rewritten as ``file:line: kind: message`` (other lines kept as they are)."""
+        out = []
+        for raw in log.splitlines():
+            for form in _MESSAGE_FORMS:
+                m = form.match(raw)
+                if m:
+                    src = int(m["src"])
+                    name = display_path(self.files[src]) if src < len(self.files) else f"<source {src}>"
+                    out.append(f"{name}:{m['line']}: {m['kind'].lower()}: {m['msg'].strip()}")
+                    break
+        return out
+
+
+def preprocess(path, defines: dict | None = None, search_dirs=()) -> ShaderSource:
+    """Resolve includes in the GLSL file ``path``; ``defines`` go right after ``#version``.
+
+    Includes are looked up beside the including file, then in ``search_dirs``, then in glpipe's
+    shaders/. An include cycle or a missing file raises ShaderError naming the file and line.
+    """
+    path = Path(path)
+    files: list[Path] = []
+    out: list[str] = []
+    defines = defines or {}
+
+    def index_of(p: Path) -> int:
+        if p not in files:
+            files.append(p)
+        return files.index(p)
+
+    def emit(p: Path, stack: tuple[Path, ...], where: str) -> None:
+        try:
+            text = p.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise ShaderError([f"{where}: cannot read shader {display_path(p)}: {exc.strerror or exc}"]) from None
+        src = index_of(p)
+        lines = text.splitlines()
+        if stack:
+            out.append(f"#line 1 {src}")
+        for number, line in enumerate(lines, 1):
+            if _VERSION.match(line):
+                if stack:
+                    raise ShaderError([f"{display_path(p)}:{number}: #version is only allowed in the main file"])
+                out.append(line)
+                out.extend(f"#define {k} {v}" for k, v in defines.items())
+                out.append(f"#line {number + 1} {src}")
+                continue
+            m = _INCLUDE.match(line)
+            if not m:
+                out.append(line)
+                continue
+            here = f"{display_path(p)}:{number}"
+            target = _find_include(m.group(1), p.parent, search_dirs)
+            if target is None:
+                raise ShaderError([f"{here}: #include \"{m.group(1)}\": file not found"])
+            if target in stack or target == p:
+                chain = " -> ".join(display_path(s) for s in (*stack, p, target))
+                raise ShaderError([f"{here}: #include cycle: {chain}"])
+            emit(target, (*stack, p), here)
+            out.append(f"#line {number + 1} {src}")
+
+    emit(path.resolve(), (), display_path(path))
+    if not out or not any(_VERSION.match(line) for line in out[:1] + out[:50]):
+        raise ShaderError([f"{display_path(path)}:1: the main shader file must start with #version"])
+    return ShaderSource("\n".join(out) + "\n", tuple(files))
+
+
+def _find_include(name: str, here: Path, search_dirs) -> Path | None:
+    for folder in (here, *map(Path, search_dirs), shader_dir()):
+        candidate = (folder / name).resolve()
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def build_program(ctx, vertex_path, fragment_path, defines: dict | None = None, search_dirs=()):
+    """A moderngl Program from two GLSL files; compile/link errors raise ShaderError with user lines."""
+    import moderngl
+
+    sources = {
+        "vertex_shader": preprocess(vertex_path, defines, search_dirs),
+        "fragment_shader": preprocess(fragment_path, defines, search_dirs),
+    }
+    try:
+        return ctx.program(**{stage: src.text for stage, src in sources.items()})
+    except moderngl.Error as exc:
+        raise ShaderError(compile_messages(str(exc), sources)) from None
+
+
+def compile_messages(log: str, sources: dict) -> list[str]:
+    """moderngl's error text split per stage and mapped through each stage's file table."""
+    current = None
+    per_stage: dict[str, list[str]] = {}
+    for line in log.splitlines():
+        stripped = line.strip()
+        if stripped in sources:
+            current = stripped
+            continue
+        if current:
+            per_stage.setdefault(current, []).append(line)
+    messages = []
+    for stage, lines in per_stage.items():
+        messages += [m for m in sources[stage].map_log("\n".join(lines)) if ": error:" in m] or []
+    if not messages:
+        # a link error or a driver format we do not parse: keep the driver's words, on one line each
+        main = display_path(next(iter(sources.values())).files[0])
+        body = [ln.strip() for ln in log.splitlines() if ln.strip() and not set(ln.strip()) <= {"="}]
+        messages = [f"{main}: {ln}" for ln in body[:20]]
+    return messages

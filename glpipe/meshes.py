@@ -1,0 +1,291 @@
+"""Triangle meshes: the built-in primitives and mesh files (through trimesh).
+
+A :class:`Mesh` is indexed triangles with per-vertex normals and texture coordinates, front faces
+counter-clockwise seen from outside (OpenGL's default front face). Both backends draw the same
+arrays, so the geometry each receives is identical to the bit.
+"""
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SceneError
+
+
+@dataclass(frozen=True, eq=False)
+class Mesh:
+    """Indexed triangles.
+
+    positions : (n, 3) float32   object-space vertex positions
+    normals   : (n, 3) float32   unit vertex normals
+    uvs       : (n, 2) float32   texture coordinates
+    faces     : (m, 3) uint32    vertex indices, counter-clockwise from outside
+    """
+
+    positions: np.ndarray
+    normals: np.ndarray
+    uvs: np.ndarray
+    faces: np.ndarray
+
+    @functools.cached_property
+    def face_normals(self) -> np.ndarray:
+        """(m, 3) float32 unit normals of the faces, from the winding."""
+        p = self.positions.astype(np.float64)[self.faces]
+        n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        length = np.linalg.norm(n, axis=1, keepdims=True)
+        return (n / np.where(length > 0, length, 1.0)).astype(np.float32)
+
+    @functools.cached_property
+    def face_centroids(self) -> np.ndarray:
+        """(m, 3) float32 object-space centroids of the faces."""
+        return self.positions.astype(np.float64)[self.faces].mean(axis=1).astype(np.float32)
+
+    @functools.cached_property
+    def flat(self) -> "FlatMesh":
+        """The unindexed form flat shading draws: every corner carries its face's normal and centroid."""
+        corners = self.faces.reshape(-1)
+        return FlatMesh(
+            positions=np.ascontiguousarray(self.positions[corners]),
+            normals=np.ascontiguousarray(np.repeat(self.face_normals, 3, axis=0)),
+            centroids=np.ascontiguousarray(np.repeat(self.face_centroids, 3, axis=0)),
+            uvs=np.ascontiguousarray(self.uvs[corners]),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class FlatMesh:
+    """Unindexed triangles for flat shading; corner ``3i + k`` is corner k of face i. All (3m, c)."""
+
+    positions: np.ndarray
+    normals: np.ndarray
+    centroids: np.ndarray
+    uvs: np.ndarray
+
+
+def _make(positions, normals, uvs, faces, orient=True) -> Mesh:
+    positions = np.ascontiguousarray(positions, dtype=np.float32)
+    normals = np.asarray(normals, dtype=np.float64)
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    normals = np.ascontiguousarray(normals / np.where(length > 0, length, 1.0), dtype=np.float32)
+    faces = np.ascontiguousarray(faces, dtype=np.uint32)
+    if orient and len(faces):
+        # one decision for the whole primitive: its winding must agree with its outward normals
+        p = positions.astype(np.float64)[faces]
+        cross = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        agreement = np.einsum("ij,ij->i", cross, normals[faces].sum(axis=1).astype(np.float64))
+        if agreement.sum() < 0:
+            faces = np.ascontiguousarray(faces[:, ::-1])
+    return Mesh(positions, normals, np.ascontiguousarray(uvs, dtype=np.float32), faces)
+
+
+def _grid_faces(nu: int, nv: int, offset: int = 0) -> np.ndarray:
+    """(2 nu nv, 3) triangles of an (nu+1) x (nv+1) vertex grid, vertex (i, j) at ``i (nv+1) + j``."""
+    i, j = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
+    a = (i * (nv + 1) + j).ravel() + offset
+    b = a + (nv + 1)
+    tri1 = np.stack([a, b, a + 1], axis=1)
+    tri2 = np.stack([a + 1, b, b + 1], axis=1)
+    return np.concatenate([tri1, tri2])
+
+
+def _grid_uv(nu: int, nv: int):
+    u, v = np.meshgrid(np.linspace(0.0, 1.0, nu + 1), np.linspace(0.0, 1.0, nv + 1), indexing="ij")
+    return u.ravel(), v.ravel()
+
+
+def _spherical_uv(unit: np.ndarray) -> np.ndarray:
+    u = 0.5 + np.arctan2(-unit[:, 2], unit[:, 0]) / (2 * math.pi)
+    v = 0.5 + np.arcsin(np.clip(unit[:, 1], -1, 1)) / math.pi
+    return np.stack([u, v], axis=1)
+
+
+def icosphere(subdivisions: int = 3, radius: float = 1.0) -> Mesh:
+    """Subdivided icosahedron: 20 * 4**subdivisions faces, normals exact (radial)."""
+    t = (1.0 + math.sqrt(5.0)) / 2.0
+    verts = np.array([[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],
+                      [0, -1, -t], [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]], dtype=np.float64)
+    faces = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
+                      [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
+                      [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]], dtype=np.int64)
+    verts /= np.linalg.norm(verts, axis=1, keepdims=True)
+    for _ in range(subdivisions):
+        # one midpoint per unique edge, then each face becomes four
+        edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+        unique, inverse = np.unique(edges, axis=0, return_inverse=True)
+        mid = verts[unique[:, 0]] + verts[unique[:, 1]]
+        mid /= np.linalg.norm(mid, axis=1, keepdims=True)
+        m = len(faces)
+        ab, bc, ca = (inverse.reshape(-1)[k * m:(k + 1) * m] + len(verts) for k in range(3))
+        a, b, c = faces[:, 0], faces[:, 1], faces[:, 2]
+        faces = np.concatenate([np.stack(x, axis=1) for x in ((a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca))])
+        verts = np.concatenate([verts, mid])
+    return _make(verts * radius, verts, _spherical_uv(verts), faces)
+
+
+def uv_sphere(segments: int = 32, rings: int = 16, radius: float = 1.0) -> Mesh:
+    """Latitude/longitude sphere with a texture seam at u = 0 = 1."""
+    u, v = _grid_uv(segments, rings)
+    phi, theta = 2 * math.pi * u, math.pi * v
+    unit = np.stack([np.sin(theta) * np.cos(phi), np.cos(theta), -np.sin(theta) * np.sin(phi)], axis=1)
+    return _make(unit * radius, unit, np.stack([u, 1.0 - v], axis=1), _grid_faces(segments, rings))
+
+
+def torus(major_radius: float = 0.75, minor_radius: float = 0.25, major_segments: int = 48,
+          minor_segments: int = 24) -> Mesh:
+    """Ring around the y axis."""
+    u, v = _grid_uv(major_segments, minor_segments)
+    a, b = 2 * math.pi * u, 2 * math.pi * v
+    ring = major_radius + minor_radius * np.cos(b)
+    pos = np.stack([ring * np.cos(a), minor_radius * np.sin(b), -ring * np.sin(a)], axis=1)
+    nrm = np.stack([np.cos(b) * np.cos(a), np.sin(b), -np.cos(b) * np.sin(a)], axis=1)
+    return _make(pos, nrm, np.stack([u, v], axis=1), _grid_faces(major_segments, minor_segments))
+
+
+def cylinder(radius: float = 0.5, height: float = 1.0, segments: int = 32) -> Mesh:
+    """Closed cylinder along y, centred at the origin; caps are separate fans with flat normals."""
+    u, v = _grid_uv(segments, 1)
+    a = 2 * math.pi * u
+    side = np.stack([radius * np.cos(a), height * (v - 0.5), -radius * np.sin(a)], axis=1)
+    side_n = np.stack([np.cos(a), np.zeros_like(a), -np.sin(a)], axis=1)
+    parts = [(side, side_n, np.stack([u, v], axis=1), _grid_faces(segments, 1))]
+    ring = np.linspace(0, 2 * math.pi, segments + 1)
+    for sign in (1.0, -1.0):
+        pos = np.concatenate([[[0, sign * height / 2, 0]],
+                              np.stack([radius * np.cos(ring), np.full_like(ring, sign * height / 2), -radius * np.sin(ring)], 1)])
+        nrm = np.tile([0.0, sign, 0.0], (segments + 2, 1))
+        uv = np.concatenate([[[0.5, 0.5]], np.stack([0.5 + 0.5 * np.cos(ring), 0.5 + 0.5 * np.sin(ring) * sign], 1)])
+        k = np.arange(1, segments + 1)
+        fan = np.stack([np.zeros_like(k), k, k + 1], axis=1) if sign > 0 else np.stack([np.zeros_like(k), k + 1, k], axis=1)
+        parts.append((pos, nrm, uv, fan))
+    return _concat(parts)
+
+
+def box(size=(1.0, 1.0, 1.0)) -> Mesh:
+    """Axis-aligned box centred at the origin, 4 vertices per face so each face keeps its normal."""
+    half = np.asarray(size, dtype=np.float64) / 2
+    parts = []
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            n = np.zeros(3)
+            n[axis] = sign
+            # two tangents (s, t) with s x t = n, so the quad (0,0)(1,0)(1,1)(0,1) is counter-clockwise
+            s = np.zeros(3)
+            s[(axis + 1) % 3] = 1.0
+            t = np.cross(n, s)
+            corners = np.array([n - s - t, n + s - t, n + s + t, n - s + t]) * half
+            uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=np.float64)
+            parts.append((corners, np.tile(n, (4, 1)), uv, np.array([[0, 1, 2], [0, 2, 3]])))
+    return _concat(parts)
+
+
+def plane(size=(2.0, 2.0), subdivisions: int = 1) -> Mesh:
+    """Square in the xz plane facing +y (a floor); texture v grows towards -z (away from a default camera)."""
+    n = subdivisions
+    u, v = _grid_uv(n, n)
+    pos = np.stack([(u - 0.5) * size[0], np.zeros_like(u), (0.5 - v) * size[1]], axis=1)
+    return _make(pos, np.tile([0.0, 1.0, 0.0], (len(u), 1)), np.stack([u, v], axis=1), _grid_faces(n, n))
+
+
+def triangles(positions, faces=None, uvs=None) -> Mesh:
+    """A triangle soup given inline: (n, 3) positions; faces default to consecutive triples.
+
+    Normals are the area-weighted mean of the adjacent face normals; the winding given is kept.
+    """
+    pos = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    f = np.arange(len(pos) - len(pos) % 3).reshape(-1, 3) if faces is None else np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    p = pos[f]
+    face_n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    nrm = np.zeros_like(pos)
+    for k in range(3):
+        np.add.at(nrm, f[:, k], face_n)
+    uv = np.zeros((len(pos), 2)) if uvs is None else np.asarray(uvs, dtype=np.float64)
+    return _make(pos, nrm, uv, f, orient=False)
+
+
+def _concat(parts) -> Mesh:
+    pos, nrm, uv, faces, offset = [], [], [], [], 0
+    for p, n, t, f in parts:
+        pos.append(p)
+        nrm.append(n)
+        uv.append(t)
+        faces.append(np.asarray(f) + offset)
+        offset += len(p)
+    return _make(np.concatenate(pos), np.concatenate(nrm), np.concatenate(uv), np.concatenate(faces), orient=False)
+
+
+# name -> (builder, {param: (kind, default)}); kinds: "int>=N", "float>0", "vec2", "vec3"
+PRIMITIVES = {
+    "icosphere": (icosphere, {"subdivisions": ("int", 3, 0, 8), "radius": ("float", 1.0)}),
+    "uv_sphere": (uv_sphere, {"segments": ("int", 32, 3, 4096), "rings": ("int", 16, 2, 4096), "radius": ("float", 1.0)}),
+    "box": (box, {"size": ("vec3", (1.0, 1.0, 1.0))}),
+    "plane": (plane, {"size": ("vec2", (2.0, 2.0)), "subdivisions": ("int", 1, 1, 4096)}),
+    "cylinder": (cylinder, {"radius": ("float", 0.5), "height": ("float", 1.0), "segments": ("int", 32, 3, 4096)}),
+    "torus": (torus, {"major_radius": ("float", 0.75), "minor_radius": ("float", 0.25),
+                      "major_segments": ("int", 48, 3, 4096), "minor_segments": ("int", 24, 3, 4096)}),
+    "triangles": (triangles, {"positions": ("points", None), "faces": ("indices", None), "uvs": ("uvs", None)}),
+}
+
+
+def validate_params(mesh: str, table) -> tuple:
+    """Checked ``(name, value)`` pairs for a primitive's ``params`` table (a scene ``_Table``)."""
+    _, spec = PRIMITIVES[mesh]
+    out = []
+    for name, (kind, default, *bounds) in spec.items():
+        if kind == "int":
+            value = table.integer(name, default, *bounds)
+        elif kind == "float":
+            value = table.number(name, default, low=0.0, open_interval=True)
+        elif kind in ("vec2", "vec3"):
+            value = table.vec(name, int(kind[-1]), default)
+            if any(x <= 0 for x in value):
+                table.fail(name, "positive sizes", list(value))
+        elif kind == "points":
+            value = table.vec_array(name, 3, default)
+            if value is None or len(value) < 3:
+                table.fail(name, "at least 3 vertex positions [[x, y, z], ...]", value if value is not None else "nothing (the key is required)")
+            value = tuple(tuple(p) for p in value)
+        elif kind == "uvs":
+            value = table.vec_array(name, 2, default)
+            value = None if value is None else tuple(tuple(p) for p in value)
+        else:
+            value = table.int_array(name, default, inner=3)
+            value = None if value is None else tuple(tuple(f) for f in value)
+        out.append((name, value))
+    params = dict(out)
+    if mesh == "triangles":
+        count = len(params["positions"])
+        if params["faces"] is not None and any(not 0 <= i < count for f in params["faces"] for i in f):
+            table.fail("faces", f"vertex indices in [0, {count - 1}]", [list(f) for f in params["faces"]])
+        if params["faces"] is None and count % 3:
+            table.fail("positions", "a multiple of 3 positions when faces is not given", f"{count} positions (count)")
+        if params["uvs"] is not None and len(params["uvs"]) != count:
+            table.fail("uvs", f"one [u, v] per position ({count})", f"{len(params['uvs'])} entries (count)")
+    return tuple(out)
+
+
+@functools.lru_cache(maxsize=64)
+def load_mesh(name: str, params: tuple = (), path: Path | None = None) -> Mesh:
+    """The mesh for a primitive name and its params, or for a mesh file; cached by arguments."""
+    if path is None:
+        builder, _ = PRIMITIVES[name]
+        return builder(**dict(params))
+    return load_mesh_file(path)
+
+
+def load_mesh_file(path: Path) -> Mesh:
+    """OBJ, PLY, STL, OFF, glTF or GLB through trimesh; a glTF scene's meshes are merged in world space."""
+    import trimesh  # heavy: imported only when a scene names a mesh file
+
+    try:
+        loaded = trimesh.load(str(path), force="mesh", process=True)
+    except Exception as exc:  # trimesh raises many types for malformed files
+        raise SceneError(f"{path}: cannot read mesh: {exc}".splitlines()[0]) from None
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise SceneError(f"{path}: cannot read mesh: no triangles found")
+    uv = getattr(loaded.visual, "uv", None)
+    uvs = np.zeros((len(loaded.vertices), 2)) if uv is None or len(uv) != len(loaded.vertices) else uv
+    return _make(loaded.vertices, loaded.vertex_normals, uvs, loaded.faces, orient=False)

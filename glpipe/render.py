@@ -1,0 +1,29 @@
+"""``glpipe.render``: one entry point for both backends."""
+from __future__ import annotations
+
+from .errors import GlpipeError
+from .frame import Frame
+
+BACKENDS = ("gpu", "cpu")
+
+
+def render(scene, backend: str = "gpu", size=None, gl: str | None = None) -> Frame:
+    """Render ``scene`` (a Scene or a path) with ``backend``; ``size = (width, height)`` overrides.
+
+    ``gl`` picks the GPU context kind ("auto", "egl", "osmesa"); the CPU backend ignores it.
+    """
+    from .scene import Scene, load_scene
+
+    if not isinstance(scene, Scene):
+        scene = load_scene(scene)
+    if size is not None:
+        scene = scene.with_size(size)
+    if backend == "gpu":
+        from .gpu.renderer import get_renderer
+
+        return get_renderer(gl).render(scene)
+    if backend == "cpu":
+        from .cpu.pipeline import render_scene
+
+        return render_scene(scene)
+    raise GlpipeError(f"backend: expected one of {', '.join(BACKENDS)}, got {backend!r}")

@@ -1,0 +1,53 @@
+"""Regenerate the mesh files under scenes/assets (run from the repository root).
+
+trefoil.obj: a tube around the trefoil knot x = sin t + 2 sin 2t, y = cos t - 2 cos 2t,
+z = -sin 3t, with normals and texture coordinates, so the mesh-file path is exercised with a
+shape no built-in primitive makes.
+"""
+import math
+from pathlib import Path
+
+import numpy as np
+
+
+def trefoil(segments=160, sides=14, tube=0.32, scale=0.33):
+    t = np.linspace(0, 2 * math.pi, segments, endpoint=False)
+    curve = np.stack([np.sin(t) + 2 * np.sin(2 * t), np.cos(t) - 2 * np.cos(2 * t), -np.sin(3 * t)], axis=1)
+    tangent = np.roll(curve, -1, axis=0) - np.roll(curve, 1, axis=0)
+    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+    # a frame that turns smoothly: project a fixed axis off the tangent, then complete it
+    ref = np.array([0.0, 0.0, 1.0])
+    normal = ref - tangent * (tangent @ ref)[:, None]
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    binormal = np.cross(tangent, normal)
+    a = np.linspace(0, 2 * math.pi, sides, endpoint=False)
+    ring = np.cos(a)[None, :, None] * normal[:, None] + np.sin(a)[None, :, None] * binormal[:, None]
+    positions = (curve[:, None] + tube * ring) * scale
+    uv = np.stack(np.meshgrid(np.arange(segments) / segments, np.arange(sides) / sides, indexing="ij"), -1)
+    faces = []
+    for i in range(segments):
+        for j in range(sides):
+            a0, a1 = i * sides + j, i * sides + (j + 1) % sides
+            b0, b1 = ((i + 1) % segments) * sides + j, ((i + 1) % segments) * sides + (j + 1) % sides
+            faces += [(a0, b0, a1), (a1, b0, b1)]
+    return positions.reshape(-1, 3), ring.reshape(-1, 3), uv.reshape(-1, 2), np.array(faces)
+
+
+def write_obj(path, positions, normals, uvs, faces):
+    p, n, t = positions, normals, uvs
+    # make the winding agree with the outward normals
+    f = faces
+    cross = np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
+    if np.einsum("ij,ij->i", cross, n[f[:, 0]]).sum() < 0:
+        f = f[:, ::-1]
+    lines = ["# trefoil knot tube, made by scripts/make_assets.py"]
+    lines += [f"v {x:.5f} {y:.5f} {z:.5f}" for x, y, z in p]
+    lines += [f"vn {x:.5f} {y:.5f} {z:.5f}" for x, y, z in n]
+    lines += [f"vt {u:.5f} {v:.5f}" for u, v in t]
+    lines += ["f " + " ".join(f"{i + 1}/{i + 1}/{i + 1}" for i in tri) for tri in f]
+    Path(path).write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    write_obj("scenes/assets/trefoil.obj", *trefoil())
+    print("wrote scenes/assets/trefoil.obj")

@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Everything glpipe needs on a fresh Debian machine: the GL libraries, then a venv with the package.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PYTHON=${PYTHON:-python3}
+
+need=()
+for lib in libEGL.so.1:libegl1 libEGL_mesa.so.0:libegl-mesa0 libOSMesa.so:libosmesa6; do
+  ldconfig -p | grep -q "${lib%%:*}" || need+=("${lib##*:}")
+done
+ls /usr/lib/*/dri/swrast_dri.so >/dev/null 2>&1 || ls /usr/lib/*/dri/*_dri.so >/dev/null 2>&1 || need+=(libgl1-mesa-dri)
+if [ "${#need[@]}" -gt 0 ]; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    echo "setup: installing ${need[*]}"
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}" >/dev/null
+  else
+    echo "setup: missing Debian packages: ${need[*]} (run as root or install them)" >&2
+  fi
+fi
+
+if [ ! -x .venv/bin/python ]; then
+  "$PYTHON" -m venv .venv
+fi
+.venv/bin/pip install -q --disable-pip-version-check -e '.[test]'
+touch .venv/.installed

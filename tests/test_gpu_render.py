@@ -1,0 +1,220 @@
+"""Orientation, culling, depth test, CLI, atomic writes, size limits, mesh files, reuse, OSMesa."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import glpipe
+from conftest import SCENES, run_cli, scene_from
+
+# Counter-clockwise (front-facing) triangle in the upper-left quadrant of the view; a clockwise
+# one in the lower right. Orthographic view of [-1, 1]^2 from +z.
+ASYMMETRIC = """
+lights = []
+[render]
+size = [32, 16]
+background = [0.0, 0.0, 1.0, 1.0]
+cull = "{cull}"
+[camera]
+eye = [0.0, 0.0, 2.0]
+projection = "orthographic"
+ortho_height = 2.0
+[lighting]
+ambient = [1.0, 1.0, 1.0]
+[[objects]]
+mesh = "triangles"
+params = {{ positions = [[-1.8, 0.1, 0.0], [-0.1, 0.1, 0.0], [-1.8, 0.9, 0.0]] }}
+[objects.material]
+ambient = [1.0, 0.0, 0.0]
+[[objects]]
+mesh = "triangles"
+params = {{ positions = [[0.1, -0.1, 0.0], [1.8, -0.1, 0.0], [1.8, -0.9, 0.0]] }}
+[objects.material]
+ambient = [0.0, 1.0, 0.0]
+"""
+RED, GREEN, BLUE = (255, 0, 0, 255), (0, 255, 0, 255), (0, 0, 255, 255)
+
+
+def asymmetric(cull):
+    return scene_from(ASYMMETRIC.format(cull=cull))
+
+
+def test_top_row_is_top_of_image(gpu, tmp_path):
+    frame = gpu.render(asymmetric("none"))
+    assert frame.color.shape == (16, 32, 4)
+    # the red triangle sits in the upper-left: rows 0..7 (top), columns 0..15 (left)
+    assert tuple(frame.color[5, 4]) == RED
+    assert tuple(frame.color[12, 28]) == GREEN
+    assert tuple(frame.color[12, 4]) == BLUE and tuple(frame.color[3, 28]) == BLUE
+    path = tmp_path / "o.png"
+    frame.save(path)
+    png = np.asarray(Image.open(path))
+    assert png.shape == (16, 32, 4) and np.array_equal(png, frame.color)
+
+
+@pytest.mark.parametrize("cull,red_visible,green_visible", [("none", True, True), ("back", True, False), ("front", False, True)])
+def test_culling(gpu, cull, red_visible, green_visible):
+    frame = gpu.render(asymmetric(cull))
+    assert (tuple(frame.color[5, 4]) == RED) == red_visible
+    assert (tuple(frame.color[12, 28]) == GREEN) == green_visible
+
+
+def test_depth_test_nearest_wins_regardless_of_order(gpu):
+    base = """
+lights = []
+[render]
+size = [8, 8]
+[camera]
+eye = [0.0, 0.0, 3.0]
+projection = "orthographic"
+[lighting]
+ambient = [1.0, 1.0, 1.0]
+"""
+    near = '[[objects]]\nmesh = "plane"\nrotate = [90.0, 0.0, 0.0]\ntranslate = [0.0, 0.0, 0.5]\n[objects.material]\nambient = [1.0, 0.0, 0.0]\n'
+    far = '[[objects]]\nmesh = "plane"\nrotate = [90.0, 0.0, 0.0]\n[objects.material]\nambient = [0.0, 1.0, 0.0]\n'
+    for text in (base + near + far, base + far + near):
+        frame = gpu.render(scene_from(text))
+        assert (frame.color.reshape(-1, 4) == RED).all()
+
+
+def test_closed_meshes_are_wound_outward(gpu):
+    """Back-face culling must not change a closed mesh's picture: every primitive faces out."""
+    for mesh in ("icosphere", "uv_sphere", "box", "cylinder", "torus"):
+        text = f'[render]\nsize = [48, 48]\ncull = "{{cull}}"\n[camera]\neye = [1.5, 2.0, 2.5]\n[[objects]]\nmesh = "{mesh}"\nrotate = [10.0, 20.0, 0.0]\n'
+        back = gpu.render(scene_from(text.format(cull="back")))
+        none = gpu.render(scene_from(text.format(cull="none")))
+        front = gpu.render(scene_from(text.format(cull="front")))
+        assert back.coverage.sum() > 200, mesh
+        assert np.array_equal(back.color, none.color), mesh
+        assert not np.array_equal(front.color, none.color), mesh
+
+
+def test_render_reuses_gl_objects(gpu):
+    scene = glpipe.load_scene(SCENES / "showcase.toml").with_size((64, 36))
+    first = gpu.render(scene)
+    programs = dict(gpu._programs)
+    vaos = {k: v[1] for k, v in gpu._vaos.items()}
+    targets = dict(gpu._targets)
+    for _ in range(3):
+        again = gpu.render(scene)
+    assert np.array_equal(first.color, again.color)
+    assert {k: id(v) for k, v in gpu._programs.items()} == {k: id(v) for k, v in programs.items()}
+    assert {k: id(v[1]) for k, v in gpu._vaos.items()} == {k: id(v) for k, v in vaos.items()}
+    assert {k: id(v) for k, v in gpu._targets.items()} == {k: id(v) for k, v in targets.items()}
+
+
+def test_mesh_files_in_every_format(gpu, tmp_path):
+    import trimesh
+
+    source = trimesh.load(SCENES / "assets" / "trefoil.obj", force="mesh")
+    frames = {}
+    for suffix in ("obj", "ply", "stl", "glb"):
+        path = tmp_path / f"knot.{suffix}"
+        if suffix == "obj":
+            path.write_bytes((SCENES / "assets" / "trefoil.obj").read_bytes())
+        else:
+            source.export(path)
+        scene = scene_from(f'[render]\nsize = [48, 48]\n[[objects]]\nmesh = "knot.{suffix}"\n', tmp_path, f"{suffix}.toml")
+        frames[suffix] = gpu.render(scene)
+    base = frames["obj"].coverage
+    assert base.sum() > 300
+    for suffix, frame in frames.items():
+        overlap = (frame.coverage & base).sum() / (frame.coverage | base).sum()
+        assert overlap > 0.99, suffix
+
+
+def test_corrupt_mesh_file_is_exit_2(tmp_path):
+    (tmp_path / "bad.obj").write_text("v 0 0 0\nthis is not obj\nf 9 9 9\n")
+    (tmp_path / "s.toml").write_text('[[objects]]\nmesh = "bad.obj"\n')
+    result = run_cli("render", tmp_path / "s.toml", "-o", tmp_path / "o.png")
+    assert result.returncode == 2 and "bad.obj" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_cli_render_writes_png_and_depth(tmp_path):
+    out, depth = tmp_path / "sub" / "o.png", tmp_path / "d.npy"
+    result = run_cli("render", SCENES / "phong_sphere.toml", "-o", out, "--size", "40x30", "--depth-out", depth)
+    assert result.returncode == 0, result.stderr
+    image = np.asarray(Image.open(out))
+    d = np.load(depth)
+    assert image.shape == (30, 40, 4) and d.shape == (30, 40) and d.dtype == np.float32
+    assert d[15, 20] < 1.0 and d[0, 0] == 1.0
+    assert tuple(image[0, 0]) == (0, 0, 0, 255) and image[15, 20, 0] > 100
+
+
+def test_cli_shipped_scene_by_name_from_any_folder(tmp_path):
+    result = run_cli("render", "phong_sphere", "-o", "x.png", "--size", "16x16", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / "x.png").exists()
+
+
+def test_cli_size_over_limit_is_exit_2(tmp_path):
+    result = run_cli("render", SCENES / "phong_sphere.toml", "-o", tmp_path / "o.png", "--size", "100000x8")
+    assert result.returncode == 2
+    assert "exceeds" in result.stderr and "16384" in result.stderr or "limit" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and not (tmp_path / "o.png").exists()
+
+
+def test_cli_bad_size_argument(tmp_path):
+    result = run_cli("render", SCENES / "phong_sphere.toml", "-o", tmp_path / "o.png", "--size", "big")
+    assert result.returncode == 2 and "WxH" in result.stderr
+
+
+def test_atomic_png_write_keeps_old_file_on_failure(tmp_path, monkeypatch):
+    from PIL import Image as PILImage
+
+    from glpipe.frame import write_png
+
+    path = tmp_path / "keep.png"
+    path.write_bytes(b"old contents")
+
+    def broken_save(self, handle, *args, **kwargs):
+        handle.write(b"\x89PNG half written")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(PILImage.Image, "save", broken_save)
+    with pytest.raises(glpipe.GlpipeError, match="keep.png: cannot write"):
+        write_png(path, np.zeros((2, 2, 4), np.uint8))
+    assert path.read_bytes() == b"old contents"
+    assert [p.name for p in tmp_path.iterdir()] == ["keep.png"]
+
+
+def test_info_json():
+    result = run_cli("info", "--json", "--gl", "egl")
+    assert result.returncode == 0, result.stderr
+    info = json.loads(result.stdout)
+    assert info["context"] == "egl" and info["max_texture_size"] >= 1024 and info["glsl_version"]
+    assert "showcase" in info["shipped_scenes"]
+
+
+def test_osmesa_context_renders_the_same_pixels(gpu, tmp_path):
+    out = tmp_path / "osmesa.png"
+    result = run_cli("render", SCENES / "phong_sphere.toml", "-o", out, "--size", "48x48", env={"GLPIPE_GL": "osmesa"})
+    assert result.returncode == 0, result.stderr
+    info = json.loads(run_cli("info", "--json", env={"GLPIPE_GL": "osmesa"}).stdout)
+    assert info["context"] == "osmesa" and info["version"]
+    egl = gpu.render(glpipe.load_scene(SCENES / "phong_sphere.toml").with_size((48, 48)))
+    assert np.array_equal(np.asarray(Image.open(out)), egl.color)
+
+
+def test_no_context_message_names_packages(monkeypatch):
+    from glpipe.gpu import context
+
+    def unavailable():
+        raise OSError("library not found")
+
+    monkeypatch.setattr(context, "_contexts", {})
+    monkeypatch.setattr(context, "_CREATORS", {"egl": unavailable, "osmesa": unavailable})
+    with pytest.raises(glpipe.ContextError) as info:
+        context.gl_context("auto")
+    message = str(info.value)
+    for fragment in ("EGL", "OSMESA", "libegl1", "libegl-mesa0", "libgl1-mesa-dri", "libosmesa6"):
+        assert fragment in message
+    assert "\n" not in message
+
+
+def test_bad_gl_variable_is_exit_2():
+    result = run_cli("info", env={"GLPIPE_GL": "vulkan"})
+    assert result.returncode == 2 and "GLPIPE_GL" in result.stderr and "vulkan" in result.stderr
