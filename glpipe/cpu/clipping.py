@@ -1,0 +1,106 @@
+"""Primitive clipping in homogeneous clip space (spec 13.7), Sutherland-Hodgman.
+
+Each vertex gets an outcode (one bit per plane it is outside of), as in Cohen-Sutherland:
+a triangle whose three outcodes share a bit is wholly outside and dropped; one whose outcodes
+are all zero passes untouched (almost every triangle of a scene); only the rest is clipped.
+
+Planes: near (z >= -w) and far (z <= w), as GL's view volume requires, and a guard band for x
+and y far outside the viewport: inside it the rasterizer's scissor does the x/y clipping
+exactly, outside it the coordinates would overflow the sub-pixel integers. Vertex attributes of
+new vertices are interpolated linearly in clip space, with the same float32 formula as Mesa's
+clipper: ``t = d_out / (d_out - d_in)``, ``v = out + t (in - out)``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+# guard band half-width, in viewport half-widths (|x_ndc| <= GUARD_BAND); 2^14 px on a 512 viewport
+GUARD_BAND = 64.0
+
+
+def _planes(guard: float) -> np.ndarray:
+    """(6, 4) float32 plane coefficients p with "inside" meaning dot(p, clip) >= 0."""
+    return np.array([
+        [0, 0, 1, 1],        # near:   z + w >= 0
+        [0, 0, -1, 1],       # far:    w - z >= 0
+        [1, 0, 0, guard],    # left:   x + g w >= 0
+        [-1, 0, 0, guard],   # right:  g w - x >= 0
+        [0, 1, 0, guard],    # bottom
+        [0, -1, 0, guard],   # top
+    ], dtype=np.float32)
+
+
+PLANES = _planes(GUARD_BAND)
+
+
+def plane_distances(clip: np.ndarray, planes: np.ndarray = PLANES) -> np.ndarray:
+    """(..., 4) clip coordinates -> (..., P) signed distances, float32, summed in GLSL's order."""
+    c = clip.astype(np.float32)
+    return ((c[..., None, 0] * planes[:, 0] + c[..., None, 1] * planes[:, 1]) + c[..., None, 2] * planes[:, 2]) \
+        + c[..., None, 3] * planes[:, 3]
+
+
+def outcodes(clip: np.ndarray, planes: np.ndarray = PLANES) -> np.ndarray:
+    """(..., 4) -> (...,) int: bit k set when the vertex is outside plane k."""
+    outside = plane_distances(clip, planes) < 0
+    return (outside * (1 << np.arange(len(planes)))).sum(axis=-1)
+
+
+def clip_triangles(clip: np.ndarray, varyings: np.ndarray):
+    """Clip (m, 3, 4) float32 triangles with (m, 3, k) float32 varyings against the view volume.
+
+    Returns ``(clip', varyings', source)``: (m', 3, 4), (m', 3, k) and (m',) the input triangle
+    each output triangle came from, in input order (primitive order matters to the depth test).
+    Triangles with a NaN or infinite coordinate are dropped: GL leaves their results undefined.
+    """
+    m = len(clip)
+    finite = np.isfinite(clip).all(axis=(1, 2))
+    codes = np.zeros((m, 3), dtype=np.int64)
+    with np.errstate(invalid="ignore", over="ignore"):
+        codes[finite] = outcodes(clip[finite])
+    # w must be positive for a point to be inside: -w <= z <= w already implies w >= 0
+    all_and = codes[:, 0] & codes[:, 1] & codes[:, 2]
+    all_or = codes[:, 0] | codes[:, 1] | codes[:, 2]
+    accepted = finite & (all_or == 0)
+    straddling = np.flatnonzero(finite & (all_and == 0) & (all_or != 0))
+    pieces_clip, pieces_vary, pieces_src = [clip[accepted]], [varyings[accepted]], [np.flatnonzero(accepted)]
+    for i in straddling:
+        polygon = clip_polygon(clip[i], varyings[i], all_or[i])
+        if polygon is None:
+            continue
+        c, v = polygon
+        fan = np.stack([np.zeros(len(c) - 2, dtype=np.int64), np.arange(1, len(c) - 1), np.arange(2, len(c))], axis=1)
+        pieces_clip.append(c[fan])
+        pieces_vary.append(v[fan])
+        pieces_src.append(np.full(len(fan), i))
+    out_clip = np.concatenate(pieces_clip)
+    out_vary = np.concatenate(pieces_vary)
+    source = np.concatenate(pieces_src)
+    order = np.argsort(source, kind="stable")
+    return out_clip[order], out_vary[order], source[order]
+
+
+def clip_polygon(clip: np.ndarray, varyings: np.ndarray, planes_mask: int):
+    """Sutherland-Hodgman: clip one convex polygon ((n, 4) clip, (n, k) varyings) plane by plane.
+
+    Returns the clipped polygon, or None when less than a triangle is left.
+    """
+    vertices = np.concatenate([clip.astype(np.float32), varyings.astype(np.float32)], axis=1)
+    for k, plane in enumerate(PLANES):
+        if not planes_mask & (1 << k):
+            continue
+        d = plane_distances(vertices[:, :4], plane[None])[:, 0]
+        out = []
+        n = len(vertices)
+        for j in range(n):
+            prev, cur = j, (j + 1) % n  # edge prev -> cur; the output starts at vertex 0, as Mesa's
+            if d[prev] >= 0:
+                out.append(vertices[prev])
+            if (d[prev] >= 0) != (d[cur] >= 0):
+                inside, outside = (prev, cur) if d[prev] >= 0 else (cur, prev)
+                t = np.float32(d[outside] / (d[outside] - d[inside]))
+                out.append(vertices[outside] + t * (vertices[inside] - vertices[outside]))
+        if len(out) < 3:
+            return None
+        vertices = np.array(out, dtype=np.float32)
+    return vertices[:, :4], vertices[:, 4:]

@@ -1,0 +1,60 @@
+"""Attribute interpolation across a triangle (spec 14.6.3, equations 14.9 and 14.10).
+
+Perspective-correct (GLSL ``smooth``), with screen-space barycentrics (a, b, c)::
+
+    f = (a f_a / w_a + b f_b / w_b + c f_c / w_c) / (a / w_a + b / w_b + c / w_c)
+
+and screen-space affine (GLSL ``noperspective``): ``f = a f_a + b f_b + c f_c``. Both sums are
+linear in the pixel position, so the fast path sets them up once per triangle as plane
+equations (``raster.planes``) and evaluates the planes at the shaded pixels; ``interpolate``
+is the same formula written with barycentrics, for reading and for the tests.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import raster
+
+
+@dataclass
+class Interpolants:
+    """Plane equations of one draw's varyings: (m, c, 3), plus 1/w's (m, 1, 3) when perspective."""
+
+    values: np.ndarray
+    inv_w: np.ndarray | None
+
+    def at(self, triangle: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """(k, c) float32 varyings at the centres of pixels (x, y) of ``triangle``."""
+        v = raster.evaluate_planes(self.values, triangle, x, y)
+        if self.inv_w is None:
+            return v
+        return v / raster.evaluate_planes(self.inv_w, triangle, x, y)
+
+
+def setup(window: np.ndarray, values: np.ndarray, w: np.ndarray, perspective: bool = True) -> Interpolants:
+    """Planes for (m, 3, c) float32 vertex values of triangles at (m, 3, 3) window positions.
+
+    w : (m, 3) float32 clip w. Perspective-correct interpolation divides by w at the vertices
+    and by the interpolated 1/w at the fragment.
+    """
+    if not perspective:
+        return Interpolants(raster.planes(window, values), None)
+    inv_w = (np.float32(1.0) / w.astype(np.float32))[..., None]
+    return Interpolants(raster.planes(window, values * inv_w), raster.planes(window, inv_w))
+
+
+def interpolate(bary: np.ndarray, values: np.ndarray, w: np.ndarray, perspective: bool = True) -> np.ndarray:
+    """Varyings at fragments from barycentrics, the spec's equations written out.
+
+    bary   : (k, 3) float64 screen-space barycentrics (a, b, c) of each fragment
+    values : (k, 3, c) the varyings at the triangle's vertices
+    w      : (k, 3) clip w of the vertices
+    Returns (k, c) float64.
+    """
+    weights = bary
+    if perspective:
+        weights = bary / w.astype(np.float64)
+        weights = weights / weights.sum(axis=1, keepdims=True)
+    return np.einsum("kv,kvc->kc", weights, values.astype(np.float64))

@@ -1,0 +1,261 @@
+"""Viewport transform, triangle setup, culling and rasterization (spec 13.8, 14.6).
+
+The rules are those of the implementation the GPU path runs on (measured against llvmpipe):
+
+- window coordinates in float32: ``x_w = fma(x_c * (1/w), W/2, X0 + W/2)`` (one rounding);
+- vertices snapped to SUBPIXEL_BITS fractional bits, round half to even;
+- edge functions evaluated exactly, in integers, at pixel centres (x + 1/2, y + 1/2);
+- a centre exactly on an edge belongs to the triangle when, with the triangle made
+  counter-clockwise in GL's y-up window, the edge a->b has ``dy < 0`` or ``dy == 0 and dx > 0``;
+- a triangle whose snapped area is zero draws nothing.
+
+Snapped coordinates are integers in 1/256 pixel with the origin at the centre of pixel (0, 0):
+``X = rint(x_w * 256) - 128``, so the centre of pixel (i, j) is (256 i, 256 j).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .state import SUBPIXEL_BITS, RasterState, Viewport
+
+ONE = 1 << SUBPIXEL_BITS
+HALF = ONE >> 1
+# fragments generated per rasterization batch: bounds the memory of huge triangles
+BATCH_FRAGMENTS = 1 << 22
+
+
+def viewport_transform(clip: np.ndarray, viewport: Viewport) -> np.ndarray:
+    """(n, 4) float32 clip coordinates -> (n, 3) float32 window coordinates (spec 13.8.1).
+
+    The perspective divide multiplies by the float32 reciprocal of w, as the GPU does; the scale
+    and offset are one fused multiply-add, formed exactly in float64 and rounded once to float32.
+    """
+    clip = np.asarray(clip, dtype=np.float32)
+    inv_w = np.float32(1.0) / clip[:, 3]
+    ndc = clip[:, :3] * inv_w[:, None]
+    half = np.array([viewport.width / 2, viewport.height / 2, (viewport.depth_far - viewport.depth_near) / 2], dtype=np.float32)
+    centre = np.array([viewport.x + viewport.width / 2, viewport.y + viewport.height / 2,
+                       (viewport.depth_near + viewport.depth_far) / 2], dtype=np.float32)
+    return (ndc.astype(np.float64) * half.astype(np.float64) + centre.astype(np.float64)).astype(np.float32)
+
+
+def snap(window_xy: np.ndarray) -> np.ndarray:
+    """Window x or y (float32) to sub-pixel integers relative to pixel centres (round half to even)."""
+    return np.rint(window_xy.astype(np.float64) * ONE).astype(np.int64) - HALF
+
+
+@dataclass
+class Triangles:
+    """Triangles after setup, counter-clockwise in window space.
+
+    X, Y    : (m, 3) int64    snapped vertex positions (centre of pixel (i, j) = (256 i, 256 j))
+    window  : (m, 3, 3) float32 unsnapped window coordinates, in SUBMITTED vertex order
+    corner  : (m, 3) int64    which input corner each vertex is (setup may swap two of them)
+    index   : (m,) int64      input triangle index of each
+    area2   : (m,) int64      twice the snapped area (> 0)
+    front   : (m,) bool       front-facing (for gl_FrontFacing and culling)
+    """
+
+    X: np.ndarray
+    Y: np.ndarray
+    window: np.ndarray
+    corner: np.ndarray
+    index: np.ndarray
+    area2: np.ndarray
+    front: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+
+def edge(Xa, Ya, Xb, Yb, Px, Py):
+    """Edge function E_ab(P) = (b - a) x (P - a): positive inside a counter-clockwise triangle."""
+    return (Xb - Xa) * (Py - Ya) - (Yb - Ya) * (Px - Xa)
+
+
+def setup_triangles(window: np.ndarray, raster: RasterState) -> Triangles:
+    """(m, 3, 3) window coordinates -> oriented, culled :class:`Triangles` (spec 14.6.1)."""
+    m = len(window)
+    X = snap(window[..., 0])
+    Y = snap(window[..., 1])
+    area2 = edge(X[:, 0], Y[:, 0], X[:, 1], Y[:, 1], X[:, 2], Y[:, 2])
+    # GL: the polygon is front-facing when its window-space area has the sign glFrontFace asks for
+    ccw = area2 > 0
+    front = ccw if raster.front_face == "ccw" else ~ccw
+    keep = area2 != 0
+    if raster.cull_enabled:
+        if raster.cull_face == "back":
+            keep &= front
+        elif raster.cull_face == "front":
+            keep &= ~front
+        else:  # front_and_back
+            keep &= False
+    corner = np.tile(np.arange(3), (m, 1))
+    # clockwise triangles are rasterized as counter-clockwise ones: swap their last two vertices
+    cw = ~ccw
+    corner[cw] = corner[cw][:, [0, 2, 1]]
+    rows = np.arange(m)[:, None]
+    index = np.flatnonzero(keep)
+    corner = corner[index]
+    r = rows[index]
+    return Triangles(X[r, corner], Y[r, corner], window[index], corner, index, np.abs(area2[index]), front[index])
+
+
+@dataclass
+class Fragments:
+    """Covered pixel centres.
+
+    triangle : (k,) int64   index into the Triangles that produced them
+    x, y     : (k,) int64   window pixel coordinates (y up)
+    """
+
+    triangle: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+
+
+def _owns_ties(Xa, Ya, Xb, Yb):
+    """The tie rule: edge a->b owns centres exactly on it when dy < 0, or dy == 0 and dx > 0."""
+    dx, dy = Xb - Xa, Yb - Ya
+    return (dy < 0) | ((dy == 0) & (dx > 0))
+
+
+def bounding_boxes(tris: Triangles, size):
+    """Per-triangle pixel ranges [x0, x1] x [y0, y1] of centres inside the box, clipped to the viewport."""
+    width, height = size
+    x0 = np.maximum(-(-tris.X.min(axis=1) // ONE), 0)   # ceil(min / 256)
+    x1 = np.minimum(tris.X.max(axis=1) // ONE, width - 1)
+    y0 = np.maximum(-(-tris.Y.min(axis=1) // ONE), 0)
+    y1 = np.minimum(tris.Y.max(axis=1) // ONE, height - 1)
+    return x0, x1, y0, y1
+
+
+def edge_coefficients(tris: Triangles):
+    """(m, 3) int64 A, B, C with E(i, j) = A i + B j + C at the centre of pixel (i, j), per edge.
+
+    Edge k is the edge opposite vertex k (b->c, c->a, a->b). The tie rule is folded into C: an
+    edge that does not own its ties has C lowered by one, so "inside" is E >= 0 on all three
+    edges, for integers exactly "E > 0, or E == 0 on an owning edge".
+    """
+    X, Y = tris.X, tris.Y
+    A = np.empty((len(tris), 3), dtype=np.int64)
+    B = np.empty_like(A)
+    C = np.empty_like(A)
+    for k, (a, b) in enumerate(((1, 2), (2, 0), (0, 1))):
+        dx, dy = X[:, b] - X[:, a], Y[:, b] - Y[:, a]
+        A[:, k] = -dy * ONE
+        B[:, k] = dx * ONE
+        C[:, k] = dy * X[:, a] - dx * Y[:, a] - ~_owns_ties(X[:, a], Y[:, a], X[:, b], Y[:, b])
+    return A, B, C
+
+
+# bounding boxes up to these sides are rasterized as fixed-size grids, broadcast over triangles
+GRID_SIDES = (4, 8, 16, 32)
+
+
+def rasterize(tris: Triangles, size):
+    """Yield :class:`Fragments` batches: every pixel centre inside a triangle, by GL's rules.
+
+    All triangles at once: each contributes the centres of its bounding box (as a fixed-size
+    grid for small boxes, as a flat list for large ones), the three edge functions are
+    evaluated on all of them, and the centres inside are kept.
+    """
+    if len(tris) == 0:
+        return
+    x0, x1, y0, y1 = bounding_boxes(tris, size)
+    box_w = x1 - x0 + 1
+    box_h = y1 - y0 + 1
+    nonempty = (box_w > 0) & (box_h > 0)
+    A, B, C = edge_coefficients(tris)
+    side = np.maximum(box_w, box_h)
+    done = ~nonempty
+    for grid in GRID_SIDES:
+        sel = np.flatnonzero(~done & (side <= grid))
+        done[sel] = True
+        for chunk in np.array_split(sel, max(1, len(sel) * grid * grid // BATCH_FRAGMENTS + 1)):
+            if len(chunk):
+                yield _grid_fragments(chunk, grid, x0, y0, box_w, box_h, A, B, C)
+    rest = np.flatnonzero(~done)
+    if len(rest):
+        yield from _listed_fragments(rest, x0, y0, box_w, box_h, A, B, C)
+
+
+def _grid_fragments(sel, grid, x0, y0, box_w, box_h, A, B, C) -> Fragments:
+    offsets = np.arange(grid)
+    px = x0[sel, None] + offsets                       # (m, g)
+    py = y0[sel, None] + offsets
+    inside = (offsets < box_w[sel, None])[:, None, :] & (offsets < box_h[sel, None])[:, :, None]
+    for k in range(3):
+        row = B[sel, k, None] * py + C[sel, k, None]   # (m, g): the edge at each row's x = 0
+        e = A[sel, k, None, None] * px[:, None, :] + row[:, :, None]
+        inside &= e >= 0
+    t, j, i = np.nonzero(inside)
+    return Fragments(sel[t], px[t, i], py[t, j])
+
+
+def _listed_fragments(sel, x0, y0, box_w, box_h, A, B, C):
+    counts = box_w[sel] * box_h[sel]
+    ends = np.cumsum(counts)
+    start = 0
+    while start < len(sel):
+        limit = (ends[start - 1] if start else 0) + BATCH_FRAGMENTS
+        stop = max(int(np.searchsorted(ends, limit, side="right")), start + 1)
+        part, c = sel[start:stop], counts[start:stop]
+        start = stop
+        tri = np.repeat(part, c)
+        offset = np.arange(int(c.sum()), dtype=np.int64) - np.repeat(np.cumsum(c) - c, c)
+        w = box_w[tri]
+        px = x0[tri] + offset % w
+        py = y0[tri] + offset // w
+        inside = np.ones(len(tri), dtype=bool)
+        for k in range(3):
+            inside &= A[tri, k] * px + B[tri, k] * py + C[tri, k] >= 0
+        yield Fragments(tri[inside], px[inside], py[inside])
+
+
+def barycentrics(tris: Triangles, triangle: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(k, 3) float64 screen-space barycentric coordinates of pixel centres (x, y) in ``triangle``.
+
+    lambda_a = E_bc / 2A, lambda_b = E_ca / 2A, lambda_c = E_ab / 2A: the seed's area ratios,
+    from exact integer edge functions.
+    """
+    X, Y = tris.X[triangle], tris.Y[triangle]
+    Px, Py = x * ONE, y * ONE
+    e = np.stack([edge(X[:, 1], Y[:, 1], X[:, 2], Y[:, 2], Px, Py),
+                  edge(X[:, 2], Y[:, 2], X[:, 0], Y[:, 0], Px, Py),
+                  edge(X[:, 0], Y[:, 0], X[:, 1], Y[:, 1], Px, Py)], axis=1)
+    return e / tris.area2[triangle][:, None].astype(np.float64)
+
+
+def planes(window: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """(m, c, 3) float32 plane equations (da/dx, da/dy, a at pixel (0, 0)'s centre) per attribute.
+
+    window : (m, 3, 3) float32 window coordinates, submitted order; values : (m, 3, c) float32.
+
+    The barycentric blend a = l_a a_a + l_b a_b + l_c a_c is linear in the pixel position, so it
+    is a plane; this sets the plane up as the rasterizer the GPU path runs on does: in float32,
+    over the UNSNAPPED vertex positions, relative to the first vertex::
+
+        da/dx = (da01 dy20 - dy01 da20) / area,  da/dy = (da20 dx01 - dx20 da01) / area
+        a(x, y) = a0 + da/dx (x + 1/2 - x0) + da/dy (y + 1/2 - y0)
+    """
+    F = np.float32
+    p = window.astype(F)
+    v = values.astype(F)
+    dx01, dy01 = (p[:, 0, 0] - p[:, 1, 0])[:, None], (p[:, 0, 1] - p[:, 1, 1])[:, None]
+    dx20, dy20 = (p[:, 2, 0] - p[:, 0, 0])[:, None], (p[:, 2, 1] - p[:, 0, 1])[:, None]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        one_over_area = F(1.0) / (dx01 * dy20 - dx20 * dy01)
+        da01, da20 = v[:, 0] - v[:, 1], v[:, 2] - v[:, 0]
+        dadx = (da01 * dy20 - dy01 * da20) * one_over_area
+        dady = (da20 * dx01 - dx20 * da01) * one_over_area
+        a00 = v[:, 0] - (dadx * (p[:, 0, 0, None] - F(0.5)) + dady * (p[:, 0, 1, None] - F(0.5)))
+    return np.stack([dadx, dady, a00], axis=2)
+
+
+def evaluate_planes(plane: np.ndarray, triangle: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(k, c) float32 the planes of ``triangle`` at the centres of pixels (x, y)."""
+    pl = plane[triangle]
+    return (pl[..., 2] + pl[..., 0] * x.astype(np.float32)[:, None]) + pl[..., 1] * y.astype(np.float32)[:, None]

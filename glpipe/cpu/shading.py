@@ -1,0 +1,79 @@
+"""The numpy twin of shaders/lighting.glsl: the illumination equation, line for line, in float32.
+
+    I = I_a k_a + sum_p att(d_p) I_p (k_d max(N.L_p, 0) + k_s max(R_p.V, 0)^n)
+
+Arrays carry one row per point: P, N are (n, 3) float32. The uniforms are the same packed arrays
+the GPU receives (glpipe/lighting.py).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..lighting import ATTENUATION_IDS, LightArrays, MaterialTerms
+
+F32 = np.float32
+
+
+def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """GLSL dot() over the last axis, float32 (the order of the sum is GLSL's: x, y, z)."""
+    return (a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]) + a[..., 2] * b[..., 2]
+
+
+def length(v: np.ndarray) -> np.ndarray:
+    return np.sqrt(dot(v, v))
+
+
+def normalize(v: np.ndarray) -> np.ndarray:
+    """GLSL normalize(): v * inversesqrt(dot(v, v))."""
+    return v * (F32(1.0) / np.sqrt(dot(v, v)))[..., None]
+
+
+def reflect(incident: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """GLSL reflect(I, N) = I - 2 dot(N, I) N."""
+    return incident - (F32(2.0) * dot(n, incident))[..., None] * n
+
+
+def attenuation(lights: LightArrays, d_light: np.ndarray, d_eye: np.ndarray) -> np.ndarray:
+    mode = lights.attenuation
+    if mode == ATTENUATION_IDS["inverse_square"]:
+        return F32(1.0) / (d_light * d_light)
+    if mode == ATTENUATION_IDS["seed"]:
+        # the seed's heuristic: d is the light-to-surface plus the surface-to-viewer distance
+        d = d_light + d_eye
+        return F32(1.0) / (d * d)
+    if mode == ATTENUATION_IDS["gl"]:
+        kc, kl, kq = lights.coefficients
+        return F32(1.0) / (kc + kl * d_light + kq * d_light * d_light)
+    return np.ones_like(d_light)
+
+
+def illuminate(P: np.ndarray, N: np.ndarray, eye: np.ndarray, lights: LightArrays, terms: MaterialTerms,
+               shininess: float) -> np.ndarray:
+    """(n, 3) float32 unclamped intensity at world points P with unit normals N (GLSL illuminate)."""
+    P = P.astype(F32, copy=False)
+    N = N.astype(F32, copy=False)
+    to_eye = eye.astype(F32) - P
+    V = normalize(to_eye)
+    I = np.broadcast_to(terms.ambient, P.shape).astype(F32)
+    n = F32(shininess)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        for p in range(lights.count):
+            vector = lights.vectors[p]
+            if vector[3] == 0.0:
+                L = np.broadcast_to(vector[:3], P.shape)
+                att = np.ones(len(P), dtype=F32)
+            else:
+                to_light = vector[:3] - P
+                d = length(to_light)
+                L = to_light / d[:, None]
+                att = attenuation(lights, d, length(to_eye))
+            n_dot_l = dot(N, L)
+            if lights.blinn:
+                s = dot(N, normalize(L + V))
+            else:
+                s = dot(reflect(-L, N), V)
+            # a light behind the surface (N.L <= 0) gives neither diffuse nor highlight
+            highlight = np.where((n_dot_l > 0) & (s > 0), np.power(np.maximum(s, F32(0)), n), F32(0.0))
+            I = I + att[:, None] * (terms.diffuse[p] * np.maximum(n_dot_l, F32(0.0))[:, None]
+                                    + terms.specular[p] * highlight[:, None])
+    return I.astype(F32)

@@ -1,0 +1,86 @@
+"""GL state as plain structures, with OpenGL's defaults (the spec's state tables)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+SUBPIXEL_BITS = 8  # llvmpipe's (and most GPUs') sub-pixel precision of window coordinates
+DEPTH_BITS = 24    # the depth buffer: unsigned normalized, as GL_DEPTH_COMPONENT24
+
+
+@dataclass
+class Viewport:
+    """glViewport(x, y, width, height) and glDepthRange(near, far)."""
+
+    x: int = 0
+    y: int = 0
+    width: int = 0
+    height: int = 0
+    depth_near: float = 0.0
+    depth_far: float = 1.0
+
+
+@dataclass
+class RasterState:
+    """Polygon facing and culling (spec 14.6.1): glFrontFace, glCullFace, GL_CULL_FACE."""
+
+    front_face: str = "ccw"
+    cull_enabled: bool = False
+    cull_face: str = "back"
+    # screen-space affine interpolation instead of perspective-correct (GLSL `noperspective`)
+    perspective_correct: bool = True
+
+
+@dataclass
+class DepthState:
+    """The depth test (spec 17.3.4): GL_DEPTH_TEST, glDepthFunc, glDepthMask."""
+
+    test_enabled: bool = True
+    func: str = "less"
+    write: bool = True
+
+
+@dataclass
+class GLState:
+    viewport: Viewport = field(default_factory=Viewport)
+    raster: RasterState = field(default_factory=RasterState)
+    depth: DepthState = field(default_factory=DepthState)
+
+
+@dataclass
+class Framebuffer:
+    """Colour and depth attachments, rows in GL order (row 0 = window y 0 = the BOTTOM row).
+
+    color : (H, W, 4) uint8
+    depth : (H, W) uint32   fixed-point depth, DEPTH_BITS wide
+    """
+
+    color: np.ndarray
+    depth: np.ndarray
+
+    @classmethod
+    def cleared(cls, size, clear_color, clear_depth=1.0) -> "Framebuffer":
+        width, height = size
+        color = np.empty((height, width, 4), dtype=np.uint8)
+        color[:] = float_to_unorm8(np.asarray(clear_color, dtype=np.float32))
+        depth = np.full((height, width), depth_to_fixed(np.float32(clear_depth)), dtype=np.uint32)
+        return cls(color, depth)
+
+
+def float_to_unorm8(c: np.ndarray) -> np.ndarray:
+    """Spec 2.3.5.1: clamp to [0, 1], then round(c * 255), as a framebuffer write converts colour."""
+    return np.floor(np.clip(c, 0.0, 1.0) * np.float32(255.0) + np.float32(0.5)).astype(np.uint8)
+
+
+DEPTH_MAX = (1 << DEPTH_BITS) - 1
+
+
+def depth_to_fixed(z: np.ndarray) -> np.ndarray:
+    """Window z in [0, 1] to the depth buffer's fixed point: round(z * (2^24 - 1))."""
+    return np.rint(np.clip(np.asarray(z, dtype=np.float64), 0.0, 1.0) * DEPTH_MAX).astype(np.uint32)
+
+
+def fixed_to_depth(d: np.ndarray) -> np.ndarray:
+    """The depth buffer's fixed point read back as float32 window z (what glReadPixels returns)."""
+    return (d.astype(np.float64) / DEPTH_MAX).astype(np.float32)
