@@ -20,7 +20,7 @@ from . import raster
 
 @dataclass
 class Interpolants:
-    """Plane equations of one draw's varyings: (m, c, 3), plus 1/w's (m, 1, 3) when perspective."""
+    """Plane equations of one draw's varyings: (m, 3, c), plus 1/w's (m, 3, 1) when perspective."""
 
     values: np.ndarray
     inv_w: np.ndarray | None

@@ -153,6 +153,7 @@ def edge_coefficients(tris: Triangles):
 
 # bounding boxes up to these sides are rasterized as fixed-size grids, broadcast over triangles
 GRID_SIDES = (4, 8, 16, 32)
+SMALL_EXTENT = 64
 
 
 def rasterize(tris: Triangles, size):
@@ -170,29 +171,34 @@ def rasterize(tris: Triangles, size):
     nonempty = (box_w > 0) & (box_h > 0)
     A, B, C = edge_coefficients(tris)
     side = np.maximum(box_w, box_h)
+    # a triangle reaching far past the viewport can have a small box yet huge edge values
+    extent = np.maximum(np.ptp(tris.X, axis=1), np.ptp(tris.Y, axis=1)) // ONE
     done = ~nonempty
     for grid in GRID_SIDES:
-        sel = np.flatnonzero(~done & (side <= grid))
-        done[sel] = True
-        for chunk in np.array_split(sel, max(1, len(sel) * grid * grid // BATCH_FRAGMENTS + 1)):
-            if len(chunk):
-                yield _grid_fragments(chunk, grid, x0, y0, box_w, box_h, A, B, C)
+        for compact in (True, False):
+            sel = np.flatnonzero(~done & (side <= grid) & ((extent <= SMALL_EXTENT) == compact))
+            done[sel] = True
+            for chunk in np.array_split(sel, max(1, len(sel) * grid * grid // BATCH_FRAGMENTS + 1)):
+                if len(chunk):
+                    yield _grid_fragments(chunk, grid, x0, y0, box_w, box_h, A, B, C,
+                                          np.int32 if compact else np.int64)
     rest = np.flatnonzero(~done)
     if len(rest):
         yield from _listed_fragments(rest, x0, y0, box_w, box_h, A, B, C)
 
 
-def _grid_fragments(sel, grid, x0, y0, box_w, box_h, A, B, C) -> Fragments:
-    offsets = np.arange(grid)
-    px = x0[sel, None] + offsets                       # (m, g)
-    py = y0[sel, None] + offsets
+def _grid_fragments(sel, grid, x0, y0, box_w, box_h, A, B, C, dtype) -> Fragments:
+    """Fragments of triangles whose boxes fit a grid x grid square; int32 arithmetic for those
+    spanning at most SMALL_EXTENT pixels (their edge values stay below 2^30), int64 otherwise."""
+    offsets = np.arange(grid, dtype=dtype)
     inside = (offsets < box_w[sel, None])[:, None, :] & (offsets < box_h[sel, None])[:, :, None]
     for k in range(3):
-        row = B[sel, k, None] * py + C[sel, k, None]   # (m, g): the edge at each row's x = 0
-        e = A[sel, k, None, None] * px[:, None, :] + row[:, :, None]
+        corner = (A[sel, k] * x0[sel] + B[sel, k] * y0[sel] + C[sel, k]).astype(dtype)  # at the box's corner
+        row = B[sel, k, None].astype(dtype) * offsets + corner[:, None]          # (m, g) per row
+        e = A[sel, k, None, None].astype(dtype) * offsets + row[:, :, None]      # (m, g, g)
         inside &= e >= 0
     t, j, i = np.nonzero(inside)
-    return Fragments(sel[t], px[t, i], py[t, j])
+    return Fragments(sel[t], x0[sel][t] + i, y0[sel][t] + j)
 
 
 def _listed_fragments(sel, x0, y0, box_w, box_h, A, B, C):
@@ -230,7 +236,7 @@ def barycentrics(tris: Triangles, triangle: np.ndarray, x: np.ndarray, y: np.nda
 
 
 def planes(window: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """(m, c, 3) float32 plane equations (da/dx, da/dy, a at pixel (0, 0)'s centre) per attribute.
+    """(m, 3, c) float32 plane equations: rows da/dx, da/dy and a at pixel (0, 0)'s centre.
 
     window : (m, 3, 3) float32 window coordinates, submitted order; values : (m, 3, c) float32.
 
@@ -252,10 +258,10 @@ def planes(window: np.ndarray, values: np.ndarray) -> np.ndarray:
         dadx = (da01 * dy20 - dy01 * da20) * one_over_area
         dady = (da20 * dx01 - dx20 * da01) * one_over_area
         a00 = v[:, 0] - (dadx * (p[:, 0, 0, None] - F(0.5)) + dady * (p[:, 0, 1, None] - F(0.5)))
-    return np.stack([dadx, dady, a00], axis=2)
+    return np.stack([dadx, dady, a00], axis=1)
 
 
 def evaluate_planes(plane: np.ndarray, triangle: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """(k, c) float32 the planes of ``triangle`` at the centres of pixels (x, y)."""
     pl = plane[triangle]
-    return (pl[..., 2] + pl[..., 0] * x.astype(np.float32)[:, None]) + pl[..., 1] * y.astype(np.float32)[:, None]
+    return (pl[:, 2] + pl[:, 0] * x.astype(np.float32)[:, None]) + pl[:, 1] * y.astype(np.float32)[:, None]
