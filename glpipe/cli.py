@@ -1,4 +1,4 @@
-"""``glpipe render | info`` — the command line.
+"""``glpipe render | compare | diff | info`` — the command line.
 
 Exit codes: 0 success; 1 a comparison found a difference beyond tolerance; 2 bad input or
 environment. Every error is one line on stderr, without a traceback.
@@ -35,12 +35,58 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--depth-out", help="also write the depth buffer as a (H, W) float32 .npy")
     r.add_argument("--gl", choices=("auto", "egl", "osmesa"), help="OpenGL context kind (default: GLPIPE_GL or auto)")
 
+    c = sub.add_parser("compare", help="render scenes with both backends and compare colour and depth")
+    c.add_argument("scenes", nargs="+", help="scene TOML files (or shipped scene names)")
+    where = c.add_mutually_exclusive_group()
+    where.add_argument("-o", "--output", help="composite PNG (one scene only)")
+    where.add_argument("--out-dir", help="folder for one composite PNG per scene (SCENE.png)")
+    c.add_argument("--json", help="write the metrics of every scene to this JSON file")
+    c.add_argument("--report", help="folder for an HTML report (index.html, images beside it)")
+    c.add_argument("--size", type=_size, help="WxH, overrides every scene's render.size")
+    c.add_argument("--gl", choices=("auto", "egl", "osmesa"))
+    _tolerance_options(c)
+
+    d = sub.add_parser("diff", help="compare two images with the same metrics and panels")
+    d.add_argument("a", help="reference image (PNG, JPEG, ...)")
+    d.add_argument("b", help="image under test")
+    d.add_argument("-o", "--output", help="composite PNG")
+    d.add_argument("--json", help="write the metrics to this JSON file")
+    _tolerance_options(d)
+
     i = sub.add_parser("info", help="print the OpenGL context, driver and limits")
     i.add_argument("--gl", choices=("auto", "egl", "osmesa"))
     i.add_argument("--json", action="store_true", help="print JSON instead of lines")
     return parser
 
 
+
+
+def _tolerance_options(parser) -> None:
+    from .tolerances import KEYS
+
+    group = parser.add_argument_group("tolerance (overrides the scene's [compare] table)")
+    for key, (kind, _) in KEYS.items():
+        group.add_argument(f"--tol-{key.replace('_', '-')}", dest=f"tol_{key}", type=_non_negative(kind), metavar="N",
+                           help=f"tolerances.Tolerance.{key}")
+
+
+def _non_negative(kind):
+    def parse(text):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a {'whole ' if kind is int else ''}number, got {text!r}") from None
+        if value < 0:
+            raise argparse.ArgumentTypeError(f"expected a value >= 0, got {text!r}")
+        return value
+    return parse
+
+
+def _tolerance(args, scene=None):
+    from .tolerances import DEFAULT, KEYS
+
+    tol = DEFAULT.replace(**dict(scene.compare)) if scene is not None else DEFAULT
+    return tol.replace(**{k: getattr(args, f"tol_{k}") for k in KEYS})
 
 
 def _render(args) -> int:
@@ -71,7 +117,109 @@ def _info(args) -> int:
     return 0
 
 
-COMMANDS = {"render": _render, "info": _info}
+def _write_json(path, data) -> None:
+    from .frame import _atomic_write
+
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    text = json.dumps(data, indent=2, allow_nan=False) + "\n"
+    _atomic_write(path, lambda handle: handle.write(text.encode("utf-8")))
+
+
+def _compare(args) -> int:
+    import time
+
+    from .compare import compare
+    from .frame import write_png
+    from .render import render
+    from .report import write_report, write_thumbs
+    from .scene import load_scene
+
+    if args.output and len(args.scenes) > 1:
+        raise GlpipeError(f"-o/--output takes one scene, got {len(args.scenes)}: use --out-dir DIR for several")
+    scenes = [load_scene(name) for name in args.scenes]  # every input checked before any work
+    for folder in filter(None, (args.out_dir, args.report)):
+        Path(folder).mkdir(parents=True, exist_ok=True)
+    from tqdm import tqdm
+
+    rows, results = [], {}
+    stems = _unique_stems(args.scenes)
+    for name, stem, scene in tqdm(list(zip(args.scenes, stems, scenes)), desc="compare", unit="scene",
+                                  disable=None, leave=False, file=sys.stderr):
+        if args.size:
+            scene = scene.with_size(args.size)
+        t0 = time.perf_counter()
+        gpu = render(scene, backend="gpu", gl=args.gl)
+        t1 = time.perf_counter()
+        cpu = render(scene, backend="cpu")
+        t2 = time.perf_counter()
+        result = compare(cpu, gpu, _tolerance(args, scene))
+        metrics = result.metrics()
+        metrics["seconds"] = {"gpu": t1 - t0, "cpu": t2 - t1}
+        targets = [args.output] if args.output else []
+        if args.out_dir:
+            targets.append(str(Path(args.out_dir) / f"{stem}.png"))
+        if args.report:
+            targets.append(str(Path(args.report) / f"{stem}.png"))
+        if targets:
+            picture = result.composite(title=stem)
+            for target in targets:
+                Path(target).parent.mkdir(parents=True, exist_ok=True)
+                write_png(target, picture)
+        if args.report:
+            rows.append({"name": stem, "scene": name, "metrics": metrics, "composite": f"{stem}.png",
+                         "thumbs": write_thumbs(args.report, stem, result)})
+        metrics["seconds"]["compare"] = time.perf_counter() - t2
+        results[name] = metrics
+    _print_table(results)
+    passed = all(m["passed"] for m in results.values())
+    if args.json:
+        _write_json(args.json, {"passed": passed, "scenes": results})
+    if args.report:
+        print(f"report: {write_report(args.report, rows)}")
+    return 0 if passed else 1
+
+
+def _unique_stems(names) -> list[str]:
+    stems, seen = [], {}
+    for name in names:
+        stem = Path(name).stem
+        seen[stem] = seen.get(stem, 0) + 1
+        stems.append(stem if seen[stem] == 1 else f"{stem}-{seen[stem]}")
+    return stems
+
+
+def _print_table(results: dict) -> None:
+    header = f"{'scene':<28} {'verdict':<7} {'max':>4} {'over':>6} {'cover':>5} {'max|dz|':>8} {'FLIP':>7} {'PSNR':>6}"
+    print(header)
+    for name, m in results.items():
+        psnr = "inf" if m["psnr"] is None else f"{m['psnr']:.1f}"
+        dz = "-" if m["depth_max_abs"] is None else f"{m['depth_max_abs']:.1e}"
+        cover = "-" if m["coverage_mismatch"] is None else m["coverage_mismatch"]
+        print(f"{Path(name).stem[:28]:<28} {'ok' if m['passed'] else 'FAILED':<7} {m['max_abs']:>4} {m['pixels_over_tol']:>6} "
+              f"{cover:>5} {dz:>8} {m['flip_mean']:>7.2g} {psnr:>6}")
+        for failure in m["failures"]:
+            print(f"    {failure}")
+
+
+def _diff(args) -> int:
+    from .compare import compare, load_image
+    from .frame import write_png
+
+    a, b = load_image(args.a), load_image(args.b)
+    if a.shape != b.shape:
+        raise GlpipeError(f"{args.b}: is {b.shape[1]}x{b.shape[0]}, expected the size of {args.a} ({a.shape[1]}x{a.shape[0]})")
+    result = compare(a, b, _tolerance(args), labels=(Path(args.a).name, Path(args.b).name))
+    metrics = result.metrics()
+    if args.output:
+        Path(args.output).parent.mkdir(parents=True, exist_ok=True)
+        write_png(args.output, result.composite(title=f"{Path(args.a).name} vs {Path(args.b).name}"))
+    if args.json:
+        _write_json(args.json, {"a": args.a, "b": args.b, **metrics})
+    _print_table({f"{Path(args.a).name} vs {Path(args.b).name}": metrics})
+    return 0 if result.passed else 1
+
+
+COMMANDS = {"render": _render, "compare": _compare, "diff": _diff, "info": _info}
 
 
 def main(argv=None) -> int:

@@ -49,6 +49,7 @@ def _atomic_write(path, write) -> None:
     try:
         with os.fdopen(fd, "wb") as handle:
             write(handle)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; a written file gets the usual mode
         os.replace(tmp, path)
     except BaseException as exc:
         try:
@@ -58,6 +59,12 @@ def _atomic_write(path, write) -> None:
         if isinstance(exc, OSError):
             raise GlpipeError(f"{path}: cannot write: {exc.strerror or exc}") from None
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def write_png(path, rgba: np.ndarray) -> None:

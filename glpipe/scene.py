@@ -102,6 +102,8 @@ class Scene:
     lights: tuple[Light, ...] = DEFAULT_LIGHTS
     objects: tuple[SceneObject, ...] = ()
     path: Path | None = None
+    # [compare] overrides of glpipe.tolerances.DEFAULT, as (key, value) pairs
+    compare: tuple[tuple[str, Any], ...] = ()
 
     @property
     def size(self) -> tuple[int, int]:
@@ -172,8 +174,21 @@ def parse_scene(text: str, path: Path | str = "<scene>") -> Scene:
     # no [[lights]] at all gets one default light; an explicit `lights = []` means none
     lights = tuple(_read_light(t) for t in light_tables) if "lights" in data else DEFAULT_LIGHTS
     objects = tuple(_read_object(t, render) for t in root.array_of_tables("objects"))
+    compare = _read_compare(root.table("compare"))
     root.finish()
-    return Scene(render, camera, lighting, lights, objects, path)
+    return Scene(render, camera, lighting, lights, objects, path, compare)
+
+
+def _read_compare(t: "_Table") -> tuple:
+    from .tolerances import KEYS
+
+    out = []
+    for key, (kind, low) in KEYS.items():
+        value = t.integer(key, None, low=low) if kind is int else t.number(key, None, low=low)
+        if value is not None:
+            out.append((key, value))
+    t.finish()
+    return tuple(out)
 
 
 def _read_render(t: "_Table") -> RenderSettings:

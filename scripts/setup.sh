@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Everything glpipe needs on a fresh Debian machine: the GL libraries, then a venv with the package.
+# Everything glpipe needs on a fresh Debian machine: the GL libraries and Chromium (for the report
+# test), then a venv with the package and its test dependencies.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PYTHON=${PYTHON:-python3}
@@ -9,6 +10,8 @@ for lib in libEGL.so.1:libegl1 libEGL_mesa.so.0:libegl-mesa0 libOSMesa.so:libosm
   ldconfig -p | grep -q "${lib%%:*}" || need+=("${lib##*:}")
 done
 ls /usr/lib/*/dri/swrast_dri.so >/dev/null 2>&1 || ls /usr/lib/*/dri/*_dri.so >/dev/null 2>&1 || need+=(libgl1-mesa-dri)
+# headless Chromium checks the HTML report in the tests
+command -v chromium >/dev/null || need+=(chromium)
 if [ "${#need[@]}" -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     echo "setup: installing ${need[*]}"

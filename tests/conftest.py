@@ -13,6 +13,20 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "scenes"
 
 
+REFERENCE = ROOT / "reference"
+TEST_OUTPUT = ROOT / "test-output"
+
+
+def pytest_addoption(parser):
+    parser.addoption("--regen-reference", action="store_true",
+                     help="rewrite the approved images in reference/ from the current GPU renders")
+
+
+@pytest.fixture(scope="session")
+def regen_reference(request):
+    return request.config.getoption("--regen-reference")
+
+
 @pytest.fixture(scope="session")
 def gl():
     """The process's EGL context (real llvmpipe here, a vendor driver elsewhere)."""

@@ -1,0 +1,198 @@
+"""Where two renders agree: metrics, error masks, FLIP, side-by-side composites.
+
+``compare(a, b)`` takes two :class:`glpipe.Frame` objects (or two (H, W, 3|4) uint8 images) and
+returns a :class:`Comparison`: the metrics of DESIGN.md, the verdict against a
+:class:`glpipe.tolerances.Tolerance`, the per-pixel pictures, and ``composite()`` for one PNG
+with every panel captioned. ``a`` is the reference (the CPU), ``b`` the image under test.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import GlpipeError
+from .tolerances import DEFAULT, Tolerance
+
+# FLIP's default viewing condition: 67 pixels per degree (a 0.7 m distance to a 4K 32" monitor)
+FLIP_PPD = 67.0
+
+GREEN_SAME = (0, 90, 0)      # within tolerance, identical
+GREEN_CLOSE = (0, 230, 0)    # within tolerance, not identical
+RED = (255, 0, 0)            # beyond tolerance
+MAGENTA = (255, 0, 255)      # covered in one image only (depth panel)
+
+
+@dataclass
+class Comparison:
+    """Metrics, verdict and pictures of one comparison. Colour metrics are in 8-bit steps."""
+
+    max_abs: int
+    mean_abs: float
+    rmse: float
+    psnr: float | None              # None when the images are identical (infinite PSNR)
+    pixels_over_tol: int
+    allowed_pixels: int
+    coverage_mismatch: int | None   # None without depth (plain images)
+    depth_max_abs: float | None
+    flip_mean: float
+    passed: bool
+    failures: list[str]
+    tolerance: Tolerance
+    size: tuple[int, int]
+    images: dict = field(repr=False, default_factory=dict)
+    labels: tuple[str, str] = ("A", "B")
+
+    METRIC_KEYS = ("max_abs", "mean_abs", "rmse", "psnr", "pixels_over_tol", "allowed_pixels", "coverage_mismatch",
+                   "depth_max_abs", "flip_mean", "passed")
+
+    def metrics(self) -> dict:
+        """The JSON-ready metrics (DESIGN.md's names) plus the reasons of a failure."""
+        out = {k: getattr(self, k) for k in self.METRIC_KEYS}
+        out.update(failures=list(self.failures), size=list(self.size), tolerance=self.tolerance.__dict__.copy())
+        return out
+
+    def composite(self, title: str | None = None) -> np.ndarray:
+        """(H', W', 3) uint8: the panels side by side, each with a caption, and a title bar."""
+        from .report import composite_image
+
+        return composite_image(self, title)
+
+
+def _rgba(image) -> np.ndarray:
+    color = image.color if hasattr(image, "color") else np.asarray(image)
+    if color.ndim != 3 or color.shape[2] not in (3, 4) or color.dtype != np.uint8:
+        raise GlpipeError(f"expected an (H, W, 3|4) uint8 image, got {color.dtype} {color.shape}")
+    if color.shape[2] == 3:
+        color = np.concatenate([color, np.full(color.shape[:2] + (1,), 255, np.uint8)], axis=2)
+    return color
+
+
+def channel_error(a: np.ndarray, b: np.ndarray, radius: int = 0) -> np.ndarray:
+    """(H, W) int: the largest channel difference per pixel, after a position-deviation search.
+
+    With radius r > 0 a pixel of ``a`` is matched against the best pixel of ``b`` within r
+    (and the other way round); the error is the worse of the two directions, so a shifted edge
+    passes and a missing pixel does not.
+    """
+    a = a.astype(np.int16)
+    b = b.astype(np.int16)
+    if radius == 0:
+        return np.abs(a - b).max(axis=2)
+
+    def best_match(src, other):
+        height, width = src.shape[:2]
+        padded = np.pad(other, ((radius, radius), (radius, radius), (0, 0)), mode="edge")
+        best = np.full((height, width), np.iinfo(np.int16).max, dtype=np.int16)
+        for dy in range(2 * radius + 1):
+            for dx in range(2 * radius + 1):
+                shifted = padded[dy:dy + height, dx:dx + width]
+                np.minimum(best, np.abs(src - shifted).max(axis=2), out=best)
+        return best
+
+    return np.maximum(best_match(a, b), best_match(b, a))
+
+
+def flip_support(ppd: float = FLIP_PPD) -> int:
+    """Pixels from a difference within which FLIP's error can be non-zero.
+
+    FLIP's widest filter (the colour pipeline's contrast sensitivity filter) reaches
+    3 sqrt(0.04 / (2 pi^2)) ppd = 0.135 ppd pixels; one more for rounding.
+    """
+    return int(math.ceil(0.135 * ppd)) + 1
+
+
+def flip_error(a_rgb: np.ndarray, b_rgb: np.ndarray, ppd: float = FLIP_PPD):
+    """(mean FLIP, (H, W) float32 error map) of two (H, W, 3) uint8 sRGB images, NVIDIA's FLIP.
+
+    FLIP's error is zero farther than ``flip_support`` from every differing pixel (both images
+    are identical there), so only windows around clusters of differing pixels are evaluated:
+    each cluster's error region, plus the support again for the filters' inputs.
+    """
+    import flip_evaluator
+    from scipy import ndimage
+
+    height, width = a_rgb.shape[:2]
+    error = np.zeros((height, width), dtype=np.float32)
+    differs = (a_rgb != b_rgb).any(axis=2)
+    if not differs.any():
+        return 0.0, error
+    support = flip_support(ppd)
+    # the square dilation as a separable maximum filter (much faster than binary_dilation)
+    reach = ndimage.maximum_filter(differs.view(np.uint8), size=2 * support + 1) > 0
+    labels, _ = ndimage.label(reach)
+    regions = [(s[0].start, s[0].stop, s[1].start, s[1].stop) for s in ndimage.find_objects(labels)]
+    windows = [(max(y0 - support, 0), min(y1 + support, height), max(x0 - support, 0), min(x1 + support, width))
+               for y0, y1, x0, x1 in regions]
+    if sum((y1 - y0) * (x1 - x0) for y0, y1, x0, x1 in windows) >= height * width:
+        regions = windows = [(0, height, 0, width)]
+    a = a_rgb.astype(np.float32) / 255.0
+    b = b_rgb.astype(np.float32) / 255.0
+    for (y0, y1, x0, x1), (wy0, wy1, wx0, wx1) in zip(regions, windows):
+        part, _, _ = flip_evaluator.evaluate(np.ascontiguousarray(a[wy0:wy1, wx0:wx1]), np.ascontiguousarray(b[wy0:wy1, wx0:wx1]),
+                                             "LDR", applyMagma=False, computeMeanError=False, parameters={"ppd": ppd})
+        error[y0:y1, x0:x1] = part[y0 - wy0:y1 - wy0, x0 - wx0:x1 - wx0, 0]
+    return float(error.mean()), error
+
+
+def compare(a, b, tolerance: Tolerance | None = None, labels=("CPU", "GPU")) -> Comparison:
+    """Compare ``a`` (reference) with ``b``: Frames (colour and depth) or plain uint8 images."""
+    tol = tolerance or DEFAULT
+    ca, cb = _rgba(a), _rgba(b)
+    if ca.shape != cb.shape:
+        raise GlpipeError(f"cannot compare a {ca.shape[1]}x{ca.shape[0]} image with a {cb.shape[1]}x{cb.shape[0]} one: "
+                          "expected the same size")
+    height, width = ca.shape[:2]
+    n = height * width
+    raw = np.abs(ca.astype(np.int16) - cb.astype(np.int16))
+    error = channel_error(ca, cb, tol.radius) if tol.radius else raw.max(axis=2)
+    over = error > tol.channel
+    pixels_over = int(over.sum())
+    mse = float((raw.astype(np.float64) ** 2).mean())
+    rmse = math.sqrt(mse)
+    psnr = None if mse == 0 else 20 * math.log10(255.0 / rmse)
+    flip_mean, flip_map = flip_error(ca[..., :3], cb[..., :3])
+
+    coverage_mismatch = depth_max = None
+    depth_diff = only_one = None
+    if hasattr(a, "depth") and hasattr(b, "depth"):
+        cov_a, cov_b = a.depth < 1.0, b.depth < 1.0
+        only_one = cov_a != cov_b
+        coverage_mismatch = int(only_one.sum())
+        both = cov_a & cov_b
+        depth_diff = np.where(both, np.abs(a.depth.astype(np.float64) - b.depth.astype(np.float64)), 0.0)
+        depth_max = float(depth_diff.max()) if both.any() else 0.0
+
+    allowed = tol.allowed(n)
+    failures = []
+    if pixels_over > allowed:
+        failures.append(f"{pixels_over} pixels differ by more than {tol.channel} (allowed {allowed})")
+    if int(error.max()) > tol.max_abs:
+        failures.append(f"a pixel differs by {int(error.max())} (at most {tol.max_abs} allowed)")
+    if coverage_mismatch is not None and coverage_mismatch > tol.coverage:
+        failures.append(f"{coverage_mismatch} pixels covered in one image only (allowed {tol.coverage})")
+    if depth_max is not None and depth_max > tol.depth:
+        failures.append(f"depth differs by {depth_max:.3g} (at most {tol.depth:g} allowed)")
+    if tol.flip_mean is not None and flip_mean > tol.flip_mean:
+        failures.append(f"mean FLIP {flip_mean:.4g} (at most {tol.flip_mean:g} allowed)")
+
+    images = {"a": ca, "b": cb, "raw": raw, "error": error, "over": over, "flip": flip_map,
+              "depth_diff": depth_diff, "only_one": only_one}
+    return Comparison(
+        max_abs=int(raw.max()), mean_abs=float(raw.mean()), rmse=rmse, psnr=psnr, pixels_over_tol=pixels_over,
+        allowed_pixels=allowed, coverage_mismatch=coverage_mismatch, depth_max_abs=depth_max, flip_mean=flip_mean,
+        passed=not failures, failures=failures, tolerance=tol, size=(width, height), images=images, labels=tuple(labels))
+
+
+def load_image(path) -> np.ndarray:
+    """(H, W, 4) uint8 RGBA from an image file; a clear GlpipeError when it is not one."""
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as image:
+            return np.asarray(image.convert("RGBA"))
+    except FileNotFoundError:
+        raise GlpipeError(f"{path}: image not found") from None
+    except (UnidentifiedImageError, OSError, ValueError) as exc:
+        raise GlpipeError(f"{path}: cannot read image: {str(exc).splitlines()[0] if str(exc) else 'not an image'}") from None

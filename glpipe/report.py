@@ -1,0 +1,186 @@
+"""Pictures of comparisons: captioned composites and the HTML report of many scenes."""
+from __future__ import annotations
+
+import functools
+import html
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .compare import GREEN_CLOSE, GREEN_SAME, MAGENTA, RED, Comparison
+from .frame import _atomic_write, write_png
+
+MIN_PANEL_WIDTH = 224
+CAPTION_HEIGHT = 22
+TITLE_HEIGHT = 28
+GAP = 6
+BACKGROUND = (24, 26, 30)
+TEXT = (230, 232, 235)
+
+
+@functools.lru_cache(maxsize=1)
+def magma_lut() -> np.ndarray:
+    """(256, 3) uint8: FLIP's own magma colour map, read back from flip_evaluator once."""
+    import flip_evaluator
+
+    ramp = np.linspace(0.0, 1.0, 1024, dtype=np.float32)
+    a = np.repeat(np.repeat(ramp[None, :, None], 8, axis=0), 3, axis=2)
+    b = np.ascontiguousarray(1.0 - a)
+    values, _, _ = flip_evaluator.evaluate(a, b, "LDR", applyMagma=False, computeMeanError=False)
+    colors, _, _ = flip_evaluator.evaluate(a, b, "LDR", applyMagma=True, computeMeanError=False)
+    index = np.clip(np.rint(values[..., 0].ravel() * 255), 0, 255).astype(int)
+    lut = np.zeros((256, 3))
+    seen = np.zeros(256, dtype=bool)
+    flat = colors.reshape(-1, 3)
+    for i in np.unique(index):
+        lut[i] = flat[index == i].mean(axis=0)
+        seen[i] = True
+    known = np.flatnonzero(seen)
+    for c in range(3):
+        lut[:, c] = np.interp(np.arange(256), known, lut[known, c])
+    return np.clip(np.rint(lut * 255), 0, 255).astype(np.uint8)
+
+
+def panels(result: Comparison) -> list[tuple[str, np.ndarray]]:
+    """(caption, (H, W, 3) uint8) for every panel of a comparison, in display order."""
+    im = result.images
+    la, lb = result.labels
+    raw = im["raw"][..., :3].astype(np.int32)
+    scale = max(1, 255 // max(1, result.max_abs))
+    diff = np.clip(raw * scale, 0, 255).astype(np.uint8)
+    mask = np.empty(im["error"].shape + (3,), dtype=np.uint8)
+    mask[:] = GREEN_SAME
+    mask[im["error"] > 0] = GREEN_CLOSE
+    mask[im["over"]] = RED
+    flip_rgb = magma_lut()[np.clip(np.rint(im["flip"] * 255), 0, 255).astype(int)]
+    out = [
+        (la, im["a"][..., :3]),
+        (lb, im["b"][..., :3]),
+        (f"|{la} - {lb}| x{scale}", diff),
+        (f"mask: {result.pixels_over_tol} over {result.tolerance.channel}" + (f" (r={result.tolerance.radius})" if result.tolerance.radius else ""), mask),
+        (f"FLIP, mean {result.flip_mean:.3g}", flip_rgb),
+    ]
+    depth = im.get("depth_diff")
+    if depth is not None and (result.depth_max_abs or result.coverage_mismatch):
+        top = result.depth_max_abs or 1.0
+        grey = np.clip(depth / top * 255, 0, 255).astype(np.uint8)
+        picture = np.repeat(grey[..., None], 3, axis=2)
+        picture[im["only_one"]] = MAGENTA
+        out.append((f"|dz|, white = {result.depth_max_abs:.2g}", picture))
+    return out
+
+
+def _font(size: int):
+    from PIL import ImageFont
+
+    try:
+        return ImageFont.load_default(size=size)
+    except TypeError:  # Pillow < 10.1 has one fixed-size bitmap font
+        return ImageFont.load_default()
+
+
+def composite_image(result: Comparison, title: str | None = None) -> np.ndarray:
+    """All panels side by side, scaled up by a whole factor when small, captioned, under a title."""
+    from PIL import Image, ImageDraw
+
+    items = panels(result)
+    width, height = result.size
+    zoom = max(1, math.ceil(MIN_PANEL_WIDTH / width)) if width < MIN_PANEL_WIDTH else 1
+    pw, ph = width * zoom, height * zoom
+    canvas = Image.new("RGB", (len(items) * (pw + GAP) + GAP, TITLE_HEIGHT + CAPTION_HEIGHT + ph + GAP), BACKGROUND)
+    draw = ImageDraw.Draw(canvas)
+    verdict = "PASSED" if result.passed else "FAILED"
+    heading = f"{title + '   ' if title else ''}{verdict}   max |d| {result.max_abs}   over tolerance {result.pixels_over_tol}/{result.allowed_pixels}"
+    if result.depth_max_abs is not None:
+        heading += f"   max |dz| {result.depth_max_abs:.2g}   coverage mismatch {result.coverage_mismatch}"
+    draw.text((GAP, 6), heading, fill=(120, 230, 120) if result.passed else (255, 110, 110), font=_font(15))
+    caption_font = _font(13)
+    for k, (caption, picture) in enumerate(items):
+        x = GAP + k * (pw + GAP)
+        tile = Image.fromarray(np.ascontiguousarray(picture))
+        if zoom > 1:
+            tile = tile.resize((pw, ph), Image.NEAREST)
+        canvas.paste(tile, (x, TITLE_HEIGHT + CAPTION_HEIGHT))
+        draw.text((x, TITLE_HEIGHT + 3), _fit(draw, caption, caption_font, pw), fill=TEXT, font=caption_font)
+    return np.asarray(canvas)
+
+
+def _fit(draw, text: str, font, width: int) -> str:
+    while text and draw.textlength(text, font=font) > width:
+        text = text[:-2] + "…" if not text.endswith("…") else text[:-2] + "…"
+    return text
+
+
+def _cell(value) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.3g}"
+    return str(value)
+
+
+def write_report(folder, rows: list[dict]) -> Path:
+    """A self-contained index.html (images beside it) with a row per scene, worst first.
+
+    rows: dicts with "name", "scene", "metrics" (Comparison.metrics()), "composite" (file name in
+    ``folder``), "thumbs" (list of file names) and "seconds" (dict of timings).
+    """
+    folder = Path(folder)
+    ordered = sorted(rows, key=lambda r: (r["metrics"]["passed"], -r["metrics"]["pixels_over_tol"],
+                                          -(r["metrics"]["flip_mean"] or 0.0), r["name"]))
+    failed = sum(not r["metrics"]["passed"] for r in rows)
+    keys = ("max_abs", "mean_abs", "rmse", "psnr", "pixels_over_tol", "coverage_mismatch", "depth_max_abs", "flip_mean")
+    head = "".join(f"<th>{k}</th>" for k in keys)
+    body = []
+    for r in ordered:
+        m = r["metrics"]
+        verdict = '<span class="ok">passed</span>' if m["passed"] else '<span class="bad">FAILED</span>'
+        why = "<br>".join(html.escape(f) for f in m["failures"])
+        thumbs = "".join(f'<a href="{html.escape(t)}"><img src="{html.escape(t)}" alt="{html.escape(t)}"></a>' for t in r["thumbs"])
+        cells = "".join(f"<td>{'∞' if k == 'psnr' and m[k] is None else _cell(m[k])}</td>" for k in keys)
+        body.append(
+            f'<tr><td class="name"><a href="{html.escape(r["composite"])}">{html.escape(r["name"])}</a>'
+            f'<div class="path">{html.escape(str(r["scene"]))}</div><div class="why">{why}</div></td>'
+            f"<td>{verdict}</td><td class=\"thumbs\">{thumbs}</td>{cells}</tr>")
+    page = f"""<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>glpipe compare: {len(rows)} scenes, {failed} failed</title>
+<style>
+body {{ font: 14px/1.4 system-ui, sans-serif; margin: 24px; background: #f6f7f9; color: #1c1e21; }}
+h1 {{ font-size: 20px; margin: 0 0 4px; }}
+p.summary {{ margin: 0 0 16px; color: #444; }}
+table {{ border-collapse: collapse; background: #fff; }}
+th, td {{ border: 1px solid #d8dbe0; padding: 6px 8px; text-align: right; vertical-align: top; }}
+th {{ background: #eceef2; font-weight: 600; }}
+td.name, td.thumbs {{ text-align: left; }}
+td.name a {{ font-weight: 600; }}
+.path {{ color: #667; font-size: 12px; }}
+.why {{ color: #b00020; font-size: 12px; max-width: 260px; }}
+.ok {{ color: #137333; font-weight: 600; }}
+.bad {{ color: #b00020; font-weight: 700; }}
+td.thumbs {{ white-space: nowrap; }}
+td.thumbs img {{ height: 96px; margin-right: 4px; image-rendering: pixelated; border: 1px solid #ccc; }}
+</style></head><body>
+<h1>glpipe compare — CPU reference vs GPU</h1>
+<p class="summary">{len(rows)} scenes, {len(rows) - failed} passed, {failed} failed. Worst first; click a name for its composite.</p>
+<table><thead><tr><th>scene</th><th>verdict</th><th>CPU · GPU · mask</th>{head}</tr></thead>
+<tbody>
+{chr(10).join(body)}
+</tbody></table></body></html>
+"""
+    path = folder / "index.html"
+    _atomic_write(path, lambda handle: handle.write(page.encode("utf-8")))
+    return path
+
+
+def write_thumbs(folder, stem: str, result: Comparison) -> list[str]:
+    """Small PNGs of the CPU, GPU and mask panels for the report; returns their file names."""
+    names = []
+    items = panels(result)
+    for caption, picture in (items[0], items[1], items[3]):
+        name = f"{stem}.{caption.split(':')[0].split()[0].lower()}.png"
+        write_png(Path(folder) / name, picture)
+        names.append(name)
+    return names
