@@ -8,7 +8,9 @@ times in one process; medians are printed with the share spent outside the rende
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -50,6 +52,20 @@ def main():
             share = outside / sum(med.values())
             print(f"{name:<16} {med['gpu'] * 1e3:6.1f}ms {med['cpu'] * 1e3:6.1f}ms {med['metrics+FLIP'] * 1e3:11.1f}ms "
                   f"{med['composite+PNG'] * 1e3:12.1f}ms {share * 100:15.1f}%")
+        # the command as a user runs it: pictures are written on a second thread while the next
+        # scene renders; whole process, imports and context creation included
+        names = [str(ROOT / "scenes" / f"{n}.toml") for n in ("phong_sphere", "blinn_torus", "eight_lights", "showcase")]
+        walls, renders = [], []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "glpipe", "compare", *names, "--size", "512x512", "--out-dir", folder,
+                            "--json", str(Path(folder) / "m.json")], check=True, capture_output=True, cwd=ROOT)
+            walls.append(time.perf_counter() - t0)
+            seconds = [m["seconds"] for m in json.loads((Path(folder) / "m.json").read_text())["scenes"].values()]
+            renders.append(sum(s["gpu"] + s["cpu"] for s in seconds))
+        wall, rendered = statistics.median(walls), statistics.median(renders)
+        print(f"glpipe compare of the 4 scenes at 512x512, --out-dir, whole process: {wall:.2f} s, of which renders "
+              f"{rendered:.2f} s; outside renders {(wall - rendered) / wall * 100:.0f}%")
 
 
 if __name__ == "__main__":

@@ -17,25 +17,12 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import glpipe  # noqa: E402
 from glpipe.gpu.renderer import get_renderer  # noqa: E402
 
-SCENE = """
-[render]
-size = [{w}, {w}]
-shading = "phong"
-[camera]
-eye = [0.0, 0.0, 3.0]
-[[lights]]
-type = "directional"
-direction = [-1.0, -1.0, -2.0]
-[[objects]]
-mesh = "icosphere"
-params = {{ subdivisions = {s} }}
-[objects.material]
-diffuse = [0.8, 0.2, 0.2]
-"""
+from bench_gpu import SCENE_TEMPLATE as SCENE  # noqa: E402  the same scene, subdivisions as a parameter
 
 
 def medians(scene, repeats):
@@ -61,11 +48,11 @@ def main():
     cases = [(5, 512)] if args.quick else [(5, 512), (6, 512), (7, 512), (5, 1024), (5, 2048)]
     print(f"{'subdiv':>6} {'triangles':>9} {'size':>9}  {'gpu ms':>8}  {'cpu ms':>8}  {'cpu/gpu':>7}")
     for s, w in cases:
-        scene = glpipe.parse_scene(SCENE.format(w=w, s=s))
+        scene = glpipe.parse_scene(SCENE.format(w=w, h=w, s=s))
         g, c = medians(scene, args.repeats)
         print(f"{s:>6} {20 * 4 ** s:>9} {w:>4}x{w:<4}  {g * 1e3:8.1f}  {c * 1e3:8.1f}  {c / g:7.2f}")
     if not args.quick:
-        scene = glpipe.parse_scene(SCENE.format(w=2048, s=5))
+        scene = glpipe.parse_scene(SCENE.format(w=2048, h=2048, s=5))
         tracemalloc.start()
         glpipe.render(scene, backend="cpu")
         peak = tracemalloc.get_traced_memory()[1]

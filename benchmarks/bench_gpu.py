@@ -26,7 +26,7 @@ import glpipe  # noqa: E402
 from glpipe import camera  # noqa: E402
 from glpipe.gpu.renderer import get_renderer  # noqa: E402
 
-SCENE = """
+SCENE_TEMPLATE = """
 [render]
 size = [{w}, {h}]
 shading = "phong"
@@ -37,10 +37,11 @@ type = "directional"
 direction = [-1.0, -1.0, -2.0]
 [[objects]]
 mesh = "icosphere"
-params = {{ subdivisions = 5 }}
+params = {{ subdivisions = {s} }}
 [objects.material]
 diffuse = [0.8, 0.2, 0.2]
 """
+SCENE = SCENE_TEMPLATE.replace("{s}", "5")
 
 VERT = """#version 330 core
 uniform mat4 mvp; in vec3 p; in vec3 n; out vec3 wp; out vec3 wn;

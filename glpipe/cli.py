@@ -128,10 +128,11 @@ def _write_json(path, data) -> None:
 def _compare(args) -> int:
     import time
 
+    from concurrent.futures import ThreadPoolExecutor
+
     from .compare import compare
-    from .frame import write_png
     from .render import render
-    from .report import write_report, write_thumbs
+    from .report import thumb_names, write_report
     from .scene import load_scene
 
     if args.output and len(args.scenes) > 1:
@@ -143,33 +144,32 @@ def _compare(args) -> int:
 
     rows, results = [], {}
     stems = _unique_stems(args.scenes)
-    for name, stem, scene in tqdm(list(zip(args.scenes, stems, scenes)), desc="compare", unit="scene",
-                                  disable=None, leave=False, file=sys.stderr):
-        if args.size:
-            scene = scene.with_size(args.size)
-        t0 = time.perf_counter()
-        gpu = render(scene, backend="gpu", gl=args.gl)
-        t1 = time.perf_counter()
-        cpu = render(scene, backend="cpu")
-        t2 = time.perf_counter()
-        result = compare(cpu, gpu, _tolerance(args, scene))
-        metrics = result.metrics()
-        metrics["seconds"] = {"gpu": t1 - t0, "cpu": t2 - t1}
-        targets = [args.output] if args.output else []
-        if args.out_dir:
-            targets.append(str(Path(args.out_dir) / f"{stem}.png"))
-        if args.report:
-            targets.append(str(Path(args.report) / f"{stem}.png"))
-        if targets:
-            picture = result.composite(title=stem)
-            for target in targets:
-                Path(target).parent.mkdir(parents=True, exist_ok=True)
-                write_png(target, picture)
-        if args.report:
-            rows.append({"name": stem, "scene": name, "metrics": metrics, "composite": f"{stem}.png",
-                         "thumbs": write_thumbs(args.report, stem, result)})
-        metrics["seconds"]["compare"] = time.perf_counter() - t2
-        results[name] = metrics
+    # pictures are drawn and encoded on a second thread while the next scene renders
+    with ThreadPoolExecutor(max_workers=1) as writer:
+        pending = []
+        for name, stem, scene in tqdm(list(zip(args.scenes, stems, scenes)), desc="compare", unit="scene",
+                                      disable=None, leave=False, file=sys.stderr):
+            if args.size:
+                scene = scene.with_size(args.size)
+            t0 = time.perf_counter()
+            gpu = render(scene, backend="gpu", gl=args.gl)
+            t1 = time.perf_counter()
+            cpu = render(scene, backend="cpu")
+            t2 = time.perf_counter()
+            result = compare(cpu, gpu, _tolerance(args, scene))
+            metrics = result.metrics()
+            metrics["seconds"] = {"gpu": t1 - t0, "cpu": t2 - t1, "compare": time.perf_counter() - t2}
+            targets = [args.output] if args.output else []
+            if args.out_dir:
+                targets.append(str(Path(args.out_dir) / f"{stem}.png"))
+            if args.report:
+                targets.append(str(Path(args.report) / f"{stem}.png"))
+                rows.append({"name": stem, "scene": name, "metrics": metrics, "composite": f"{stem}.png",
+                             "thumbs": thumb_names(stem)})
+            pending.append(writer.submit(_write_pictures, result, stem, targets, args.report))
+            results[name] = metrics
+        for job in pending:
+            job.result()  # a failed write raises here
     _print_table(results)
     passed = all(m["passed"] for m in results.values())
     if args.json:
@@ -177,6 +177,19 @@ def _compare(args) -> int:
     if args.report:
         print(f"report: {write_report(args.report, rows)}")
     return 0 if passed else 1
+
+
+def _write_pictures(result, stem: str, targets: list, report_dir) -> None:
+    from .frame import write_png
+    from .report import write_thumbs
+
+    if targets:
+        picture = result.composite(title=stem)
+        for target in targets:
+            Path(target).parent.mkdir(parents=True, exist_ok=True)
+            write_png(target, picture)
+    if report_dir:
+        write_thumbs(report_dir, stem, result)
 
 
 def _unique_stems(names) -> list[str]:

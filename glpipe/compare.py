@@ -145,11 +145,12 @@ def compare(a, b, tolerance: Tolerance | None = None, labels=("CPU", "GPU")) -> 
                           "expected the same size")
     height, width = ca.shape[:2]
     n = height * width
-    raw = np.abs(ca.astype(np.int16) - cb.astype(np.int16))
+    raw = np.maximum(ca, cb) - np.minimum(ca, cb)  # |a - b| without leaving uint8
     error = channel_error(ca, cb, tol.radius) if tol.radius else raw.max(axis=2)
     over = error > tol.channel
-    pixels_over = int(over.sum())
-    mse = float((raw.astype(np.float64) ** 2).mean())
+    pixels_over = int(np.count_nonzero(over))
+    squares = np.bincount(raw.ravel(), minlength=256).astype(np.float64)
+    mse = float(squares @ (np.arange(256, dtype=np.float64) ** 2)) / raw.size
     rmse = math.sqrt(mse)
     psnr = None if mse == 0 else 20 * math.log10(255.0 / rmse)
     flip_mean, flip_map = flip_error(ca[..., :3], cb[..., :3])
@@ -161,7 +162,7 @@ def compare(a, b, tolerance: Tolerance | None = None, labels=("CPU", "GPU")) -> 
         only_one = cov_a != cov_b
         coverage_mismatch = int(only_one.sum())
         both = cov_a & cov_b
-        depth_diff = np.where(both, np.abs(a.depth.astype(np.float64) - b.depth.astype(np.float64)), 0.0)
+        depth_diff = np.where(both, np.abs(a.depth - b.depth), np.float32(0.0))
         depth_max = float(depth_diff.max()) if both.any() else 0.0
 
     allowed = tol.allowed(n)
@@ -180,7 +181,7 @@ def compare(a, b, tolerance: Tolerance | None = None, labels=("CPU", "GPU")) -> 
     images = {"a": ca, "b": cb, "raw": raw, "error": error, "over": over, "flip": flip_map,
               "depth_diff": depth_diff, "only_one": only_one}
     return Comparison(
-        max_abs=int(raw.max()), mean_abs=float(raw.mean()), rmse=rmse, psnr=psnr, pixels_over_tol=pixels_over,
+        max_abs=int(raw.max()), mean_abs=float(squares @ np.arange(256, dtype=np.float64)) / raw.size, rmse=rmse, psnr=psnr, pixels_over_tol=pixels_over,
         allowed_pixels=allowed, coverage_mismatch=coverage_mismatch, depth_max_abs=depth_max, flip_mean=flip_mean,
         passed=not failures, failures=failures, tolerance=tol, size=(width, height), images=images, labels=tuple(labels))
 

@@ -46,7 +46,7 @@ def panels(result: Comparison) -> list[tuple[str, np.ndarray]]:
     """(caption, (H, W, 3) uint8) for every panel of a comparison, in display order."""
     im = result.images
     la, lb = result.labels
-    raw = im["raw"][..., :3].astype(np.int32)
+    raw = im["raw"][..., :3].astype(np.int32)  # uint8 |a - b|
     scale = max(1, 255 // max(1, result.max_abs))
     diff = np.clip(raw * scale, 0, 255).astype(np.uint8)
     mask = np.empty(im["error"].shape + (3,), dtype=np.uint8)
@@ -175,12 +175,18 @@ td.thumbs img {{ height: 96px; margin-right: 4px; image-rendering: pixelated; bo
     return path
 
 
+THUMBS = ("a", "b", "mask")
+
+
+def thumb_names(stem: str) -> list[str]:
+    """File names of a scene's report thumbnails: the two images and the mask."""
+    return [f"{stem}.{kind}.png" for kind in THUMBS]
+
+
 def write_thumbs(folder, stem: str, result: Comparison) -> list[str]:
-    """Small PNGs of the CPU, GPU and mask panels for the report; returns their file names."""
-    names = []
+    """Write the thumbnails of ``thumb_names`` (full-size panels; the page scales them)."""
     items = panels(result)
-    for caption, picture in (items[0], items[1], items[3]):
-        name = f"{stem}.{caption.split(':')[0].split()[0].lower()}.png"
+    names = thumb_names(stem)
+    for name, (_, picture) in zip(names, (items[0], items[1], items[3])):
         write_png(Path(folder) / name, picture)
-        names.append(name)
     return names

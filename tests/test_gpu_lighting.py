@@ -55,6 +55,18 @@ def lit(P, N, light, attenuation="none", blinn=False):
     return I + np.where(n_dot_l[..., None] > 0, term, 0.0)
 
 
+PLANE_OBJECT = f"""
+[[objects]]
+mesh = "plane"
+rotate = [90.0, 0.0, 0.0]
+[objects.material]
+ambient = {tl(KA)}
+diffuse = {tl(KD)}
+specular = {tl(KS)}
+shininess = {N_EXP}
+"""
+
+
 def plane_scene(shading, light, attenuation="none", blinn=False):
     if light["type"] == "point":
         light_toml = f'type = "point"\nposition = {tl(light["position"])}'
@@ -78,15 +90,7 @@ specular = "{'blinn' if blinn else 'phong'}"
 [[lights]]
 {light_toml}
 color = {tl(light["color"])}
-[[objects]]
-mesh = "plane"
-rotate = [90.0, 0.0, 0.0]
-[objects.material]
-ambient = {tl(KA)}
-diffuse = {tl(KD)}
-specular = {tl(KS)}
-shininess = {N_EXP}
-""")
+{PLANE_OBJECT}""")
 
 
 def surface_points():
@@ -175,15 +179,7 @@ far = 5.0
 [lighting]
 ambient = {tl(I_A)}
 {light_toml}
-[[objects]]
-mesh = "plane"
-rotate = [90.0, 0.0, 0.0]
-[objects.material]
-ambient = {tl(KA)}
-diffuse = {tl(KD)}
-specular = {tl(KS)}
-shininess = {N_EXP}
-""")
+{PLANE_OBJECT}""")
     frame = gpu.render(scene)
     P = surface_points()
     N = np.broadcast_to([0.0, 0.0, 1.0], P.shape)
