@@ -45,6 +45,34 @@ class Mesh:
         return self.positions.astype(np.float64)[self.faces].mean(axis=1).astype(np.float32)
 
     @functools.cached_property
+    def tangents(self) -> np.ndarray:
+        """(n, 4) float32 unit tangents along +u, orthogonal to the normals; w = +-1 is the
+        handedness, so the bitangent (along +v) is ``w * cross(N, T)``."""
+        p = self.positions.astype(np.float64)
+        uv = self.uvs.astype(np.float64)
+        f = self.faces
+        e1, e2 = p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]]
+        d1, d2 = uv[f[:, 1]] - uv[f[:, 0]], uv[f[:, 2]] - uv[f[:, 0]]
+        det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
+        r = np.where(np.abs(det) > 1e-20, 1.0 / np.where(det == 0, 1.0, det), 0.0)[:, None]
+        t_face = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) * r
+        b_face = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * r
+        t = np.zeros_like(p)
+        b = np.zeros_like(p)
+        for k in range(3):
+            np.add.at(t, f[:, k], t_face)
+            np.add.at(b, f[:, k], b_face)
+        n = self.normals.astype(np.float64)
+        t -= n * np.einsum("ij,ij->i", n, t)[:, None]
+        length = np.linalg.norm(t, axis=1)
+        # where the UVs give no direction, any unit vector perpendicular to the normal
+        fallback = np.cross(n, np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]]))
+        t = np.where(length[:, None] > 1e-12, t / np.where(length > 0, length, 1)[:, None], fallback)
+        t /= np.linalg.norm(t, axis=1, keepdims=True)
+        w = np.where(np.einsum("ij,ij->i", np.cross(n, t), b) < 0, -1.0, 1.0)
+        return np.concatenate([t, w[:, None]], axis=1).astype(np.float32)
+
+    @functools.cached_property
     def flat(self) -> "FlatMesh":
         """The unindexed form flat shading draws: every corner carries its face's normal and centroid."""
         corners = self.faces.reshape(-1)

@@ -22,6 +22,8 @@ LIGHT_TYPES = ("point", "directional")
 ATTENUATION_MODES = ("none", "inverse_square", "seed", "gl")
 SPECULAR_MODELS = ("phong", "blinn")
 PROJECTIONS = ("perspective", "orthographic")
+TEXTURE_FILTERS = ("nearest", "linear", "mipmap")
+TEXTURE_WRAPS = ("repeat", "clamp", "mirror")
 MESH_FILE_SUFFIXES = (".obj", ".ply", ".stl", ".gltf", ".glb", ".off")
 
 
@@ -31,6 +33,8 @@ class RenderSettings:
     background: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
     shading: str = "phong"
     cull: str = "back"
+    # false: every varying is interpolated screen-space affine (GLSL noperspective)
+    perspective_correct: bool = True
 
 
 @dataclass(frozen=True)
@@ -69,6 +73,19 @@ class Material:
     diffuse: tuple[float, float, float] = (0.8, 0.8, 0.8)
     specular: tuple[float, float, float] = (0.5, 0.5, 0.5)
     shininess: float = 32.0
+    # textures: a built-in name ("checker", "uv_grid") or an absolute image path; None = none
+    texture: str | Path | None = None
+    texture_filter: str = "mipmap"
+    texture_wrap: str = "repeat"
+    uv_scale: tuple[float, float] = (1.0, 1.0)
+    specular_map: str | Path | None = None
+    bump_map: str | Path | None = None
+    bump_scale: float = 1.0
+    opacity: float = 1.0
+
+    @property
+    def transparent(self) -> bool:
+        return self.opacity < 1.0
 
 
 @dataclass(frozen=True)
@@ -198,6 +215,7 @@ def _read_render(t: "_Table") -> RenderSettings:
         background=t.vec("background", 4, d.background),
         shading=t.choice("shading", SHADING_MODES, d.shading),
         cull=t.choice("cull", CULL_MODES, d.cull),
+        perspective_correct=t.boolean("perspective_correct", d.perspective_correct),
     )
     t.finish()
     return r
@@ -255,7 +273,7 @@ def _read_light(t: "_Table") -> Light:
     return light
 
 
-def _read_material(t: "_Table") -> Material:
+def _read_material(t: "_Table", shading: str) -> Material:
     d = Material()
     diffuse = t.vec("diffuse", 3, d.diffuse)
     m = Material(
@@ -264,9 +282,39 @@ def _read_material(t: "_Table") -> Material:
         diffuse=diffuse,
         specular=t.vec("specular", 3, d.specular),
         shininess=t.number("shininess", d.shininess, low=0.0),
+        texture=_texture(t, "texture"),
+        texture_filter=t.choice("texture_filter", TEXTURE_FILTERS, d.texture_filter),
+        texture_wrap=t.choice("texture_wrap", TEXTURE_WRAPS, d.texture_wrap),
+        uv_scale=t.vec("uv_scale", 2, d.uv_scale, scalar_ok=True),
+        specular_map=_texture(t, "specular_map"),
+        bump_map=_texture(t, "bump_map"),
+        bump_scale=t.number("bump_scale", d.bump_scale),
+        opacity=t.number("opacity", d.opacity, low=0.0, high=1.0),
     )
+    if m.bump_map is not None and shading != "phong":
+        t.fail("bump_map", 'shading = "phong" (a bump map perturbs the normal at every fragment)',
+               f'shading "{shading}" (object or render shading)')
     t.finish()
     return m
+
+
+def _texture(t: "_Table", key: str):
+    """A texture key: a built-in name or an image file beside the scene, read now so errors name it."""
+    from .textures import BUILTIN_TEXTURES, IMAGE_SUFFIXES, load_texture, texture_source
+
+    value = t.string(key, None)
+    if value is None:
+        return None
+    if value not in BUILTIN_TEXTURES and Path(value).suffix.lower() not in IMAGE_SUFFIXES:
+        t.fail(key, f"a built-in texture ({', '.join(BUILTIN_TEXTURES)}) or an image file ({', '.join(IMAGE_SUFFIXES)})", value)
+    source = texture_source(value, t.ctx.path.parent)
+    if not isinstance(source, str) and not source.is_file():
+        t.fail(key, "an existing image file (relative to the scene file)", f"{value} (not found at {source})")
+    try:
+        load_texture(source)
+    except SceneError as exc:
+        raise SceneError(f"{t.ctx.where(t._path(key))}: {t._path(key)}: {exc}") from None
+    return source
 
 
 def _read_object(t: "_Table", render: RenderSettings) -> SceneObject:
@@ -292,6 +340,7 @@ def _read_object(t: "_Table", render: RenderSettings) -> SceneObject:
     scale = t.vec("scale", 3, d.scale, scalar_ok=True)
     if any(s == 0 for s in scale):
         t.fail("scale", "non-zero scale factors", scale)
+    shading = t.choice("shading", SHADING_MODES, None)
     obj = SceneObject(
         mesh=mesh,
         params=params,
@@ -299,8 +348,8 @@ def _read_object(t: "_Table", render: RenderSettings) -> SceneObject:
         translate=t.vec("translate", 3, d.translate),
         rotate=t.vec("rotate", 3, d.rotate),
         scale=scale,
-        shading=t.choice("shading", SHADING_MODES, None),
-        material=_read_material(t.table("material")),
+        shading=shading,
+        material=_read_material(t.table("material"), shading or render.shading),
     )
     t.finish()
     return obj

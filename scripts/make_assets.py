@@ -1,4 +1,4 @@
-"""Regenerate the mesh files under scenes/assets (run from the repository root).
+"""Regenerate the files under scenes/assets (run from the repository root).
 
 trefoil.obj: a tube around the trefoil knot x = sin t + 2 sin 2t, y = cos t - 2 cos 2t,
 z = -sin 3t, with normals and texture coordinates, so the mesh-file path is exercised with a
@@ -48,6 +48,42 @@ def write_obj(path, positions, normals, uvs, faces):
     Path(path).write_text("\n".join(lines) + "\n")
 
 
+def bricks(size=256, rows=8, cols=4, mortar=0.06, seed=3):
+    """(colour, height, specular) images of a brick wall, each (size, size, 4) uint8, top row first."""
+    rng = np.random.default_rng(seed)
+    y, x = np.mgrid[0:size, 0:size] / size
+    row = np.floor(y * rows)
+    shifted = x * cols + 0.5 * (row % 2)
+    col = np.floor(shifted)
+    fy, fx = y * rows - row, shifted - col
+    edge = np.minimum.reduce([fy, 1 - fy, (fx) * rows / cols, (1 - fx) * rows / cols])
+    in_brick = edge > mortar
+    tint = rng.uniform(0.75, 1.1, (rows + 1, cols + 2))[row.astype(int), col.astype(int) % (cols + 2)]
+    grain = rng.normal(0, 0.04, (size, size))
+    color = np.where(in_brick[..., None], np.stack([0.62 * tint, 0.28 * tint, 0.2 * tint], -1) + grain[..., None],
+                     np.array([0.72, 0.7, 0.66]) + grain[..., None] * 0.5)
+    # height: bricks raised with rounded edges, mortar low
+    height = np.clip((edge - mortar) / 0.08, 0, 1) ** 0.5 * 0.8 + grain * 0.05
+    shine = np.where(in_brick, 0.35 + grain * 2, 0.05)
+    def rgba(c):
+        c = np.clip(c, 0, 1)
+        if c.ndim == 2:
+            c = np.repeat(c[..., None], 3, axis=2)
+        return np.concatenate([np.rint(c * 255), np.full(c.shape[:2] + (1,), 255)], axis=2).astype(np.uint8)
+    return rgba(color), rgba(height), rgba(shine)
+
+
+def write_png(path, image):
+    from PIL import Image
+
+    Image.fromarray(image).save(path, optimize=True)
+    print(f"wrote {path}")
+
+
 if __name__ == "__main__":
     write_obj("scenes/assets/trefoil.obj", *trefoil())
     print("wrote scenes/assets/trefoil.obj")
+    color, height, shine = bricks()
+    write_png("scenes/assets/bricks.png", color)
+    write_png("scenes/assets/bricks_height.png", height)
+    write_png("scenes/assets/bricks_specular.png", shine)

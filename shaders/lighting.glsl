@@ -1,5 +1,7 @@
 // The seed's illumination equation, shared by every mesh program (numpy twin: glpipe/cpu/shading.py):
 //   I = I_a k_a + sum_p att(d_p) I_p (k_d max(N.L_p, 0) + k_s max(R_p.V, 0)^n)
+// returned in two parts, so textures can scale them: the ambient + diffuse terms (times a
+// colour texture) and the specular terms (times a specular map).
 
 #define MAX_LIGHTS 16
 #define ATTENUATION_NONE 0
@@ -15,9 +17,8 @@ uniform vec4 u_light_vector[MAX_LIGHTS];  // w = 1: point light position; w = 0:
 uniform vec3 u_ambient_term;                // I_a k_a
 uniform vec3 u_light_diffuse[MAX_LIGHTS];   // I_p k_d
 uniform vec3 u_light_specular[MAX_LIGHTS];  // I_p k_s
-uniform vec3 u_attenuation_coefficients;  // kc, kl, kq
-uniform vec3 u_eye;                       // world-space eye position
-
+uniform vec3 u_attenuation_coefficients;    // kc, kl, kq
+uniform vec3 u_eye;                         // world-space eye position
 uniform float u_shininess;                  // n
 
 float attenuation(float d_light, float d_eye) {
@@ -34,11 +35,12 @@ float attenuation(float d_light, float d_eye) {
     return 1.0;
 }
 
-// P: world-space surface point, N: unit world-space normal. Returns unclamped intensity.
-vec3 illuminate(vec3 P, vec3 N) {
+// P: world-space surface point, N: unit world-space normal. Unclamped intensities.
+void illuminate(vec3 P, vec3 N, out vec3 diffuse, out vec3 specular) {
     vec3 to_eye = u_eye - P;
     vec3 V = normalize(to_eye);
-    vec3 I = u_ambient_term;
+    diffuse = u_ambient_term;
+    specular = vec3(0.0);
     for (int p = 0; p < LIGHT_COUNT; ++p) {
         vec3 L;
         float att = 1.0;
@@ -55,7 +57,7 @@ vec3 illuminate(vec3 P, vec3 N) {
         // a light behind the surface (N.L <= 0) gives neither diffuse nor highlight; selects, not
         // branches, because SIMD rasterizers run both sides of a branch anyway
         float highlight = (n_dot_l > 0.0 && s > 0.0) ? pow(s, u_shininess) : 0.0;
-        I += att * (u_light_diffuse[p] * max(n_dot_l, 0.0) + u_light_specular[p] * highlight);
+        diffuse += att * (u_light_diffuse[p] * max(n_dot_l, 0.0));
+        specular += att * (u_light_specular[p] * highlight);
     }
-    return I;
 }

@@ -1,23 +1,51 @@
 #version 330 core
-// Mesh fragment stage: flat and Gouraud pass the interpolated colour on; Phong lights each fragment.
+// Mesh fragment stage (numpy twin: glpipe/cpu/programs.py): Phong lights every fragment,
+// flat and Gouraud pass their colours on; textures scale the two parts of the result.
 #include "lighting.glsl"
+#define VARYING in
+#include "mesh_varyings.glsl"
 
-#if defined(SHADING_FLAT)
-flat in vec3 v_color;
-#elif defined(SHADING_GOURAUD)
-in vec3 v_color;
-#else
-in vec3 v_world_position;
-in vec3 v_world_normal;
-#endif
+uniform sampler2D u_texture;       // k_a and k_d are scaled by its colour
+uniform sampler2D u_specular_map;  // k_s is scaled by its colour
+uniform sampler2D u_bump_map;      // heights in its red channel
+uniform vec2 u_bump_texel;         // 1 / the bump map's size: the step of the height differences
+uniform float u_bump_scale;
+uniform float u_opacity;           // below 1: blended over what is behind; the texture's alpha scales it
 
 out vec4 frag_color;
 
-void main() {
-#if defined(SHADING_PHONG)
-    vec3 color = clamp(illuminate(v_world_position, normalize(v_world_normal)), 0.0, 1.0);
-#else
-    vec3 color = v_color;
+#if HAS_BUMP
+// The normal tilted against the height gradient, in the tangent frame (T along +u, B along +v):
+// N' = normalize(N - bump_scale (dh/du T + dh/dv B)), dh by central differences of one texel.
+vec3 bumped(vec3 N, vec4 tangent, vec2 uv) {
+    vec3 T = normalize(tangent.xyz - N * dot(N, tangent.xyz));
+    vec3 B = tangent.w * cross(N, T);
+    vec2 du = vec2(u_bump_texel.x, 0.0);
+    vec2 dv = vec2(0.0, u_bump_texel.y);
+    float dh_du = 0.5 * (textureLod(u_bump_map, uv + du, 0.0).r - textureLod(u_bump_map, uv - du, 0.0).r);
+    float dh_dv = 0.5 * (textureLod(u_bump_map, uv + dv, 0.0).r - textureLod(u_bump_map, uv - dv, 0.0).r);
+    return normalize(N - u_bump_scale * (dh_du * T + dh_dv * B));
+}
 #endif
-    frag_color = vec4(color, 1.0);
+
+void main() {
+    vec3 diffuse, specular;
+#if defined(SHADING_PHONG)
+    vec3 N = normalize(v_world_normal);
+#if HAS_BUMP
+    N = bumped(N, v_world_tangent, v_uv);
+#endif
+    illuminate(v_world_position, N, diffuse, specular);
+#else
+    diffuse = v_diffuse;
+    specular = v_specular;
+#endif
+    vec4 albedo = vec4(1.0);
+#if HAS_TEXTURE
+    albedo = texture(u_texture, v_uv);
+#endif
+#if HAS_SPECULAR_MAP
+    specular *= texture(u_specular_map, v_uv).rgb;
+#endif
+    frag_color = vec4(clamp(diffuse * albedo.rgb + specular, 0.0, 1.0), u_opacity * albedo.a);
 }

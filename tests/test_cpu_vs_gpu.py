@@ -10,6 +10,16 @@ from conftest import SCENES, run_cli, scene_from
 SCENE_FILES = sorted(SCENES.glob("*.toml"))
 
 
+def untextured(path) -> bool:
+    scene = glpipe.load_scene(path)
+    return not any(o.material.texture or o.material.specular_map or o.material.bump_map for o in scene.objects)
+
+
+# texture sampling may differ within the spec's latitude (LOD, filter weights): those scenes are
+# judged by their own [compare] tolerance in test_validation.py; the rest must agree to one step
+LIGHTING_SCENES = [p for p in SCENE_FILES if untextured(p)]
+
+
 def agreement(gpu, cpu):
     diff = np.abs(gpu.color.astype(int) - cpu.color.astype(int)).max(axis=-1)
     both = gpu.coverage & cpu.coverage
@@ -21,7 +31,7 @@ def agreement(gpu, cpu):
     }
 
 
-@pytest.mark.parametrize("path", SCENE_FILES, ids=[p.stem for p in SCENE_FILES])
+@pytest.mark.parametrize("path", LIGHTING_SCENES, ids=[p.stem for p in LIGHTING_SCENES])
 def test_scene_agrees(gpu, path):
     scene = glpipe.load_scene(path)
     g = gpu.render(scene)

@@ -1,10 +1,11 @@
 """The reference pipeline: ``draw`` is the list of OpenGL's stages, in the spec's order.
 
-Fragment shading is deferred: every draw runs the stages up to the depth test into a
+Opaque objects are shaded deferred: every draw runs the stages up to the depth test into a
 visibility buffer, and ``resolve`` then shades only the fragment each pixel keeps. The mesh
 programs neither discard nor write gl_FragDepth, so this is exactly the image of shading every
-fragment in submission order (GL allows the depth test before shading in that case), and it
-shades each pixel once.
+fragment in submission order (GL allows the depth test before shading in that case).
+Transparent objects come after, back to front (glpipe/order.py): depth-tested against the
+opaque depth without writing it, shaded, and blended in primitive order (``blend``).
 """
 from __future__ import annotations
 
@@ -15,32 +16,52 @@ import numpy as np
 from .. import camera
 from ..frame import Frame
 from ..lighting import light_arrays, material_terms
+from ..order import draw_order
+from ..textures import load_texture
 from . import assembly, clipping, interpolation, raster
 from .fragment_ops import VisibilityBuffer
 from .programs import MeshUniforms, mesh_fragment_shader, mesh_vertex_shader
 from .state import Framebuffer, GLState, RasterState, Viewport, depth_to_fixed, fixed_to_depth, float_to_unorm8
+from .texture import Sampler
 
 
 @dataclass
 class DrawRecord:
-    """What ``resolve`` needs of one draw to shade the pixels it won."""
+    """What the shading passes need of one draw, after clipping, setup and culling."""
 
     shading: str
     uniforms: MeshUniforms
-    triangles: raster.Triangles   # after clipping, setup and culling
-    smooth: interpolation.Interpolants  # the smooth varyings' plane equations
-    flat: np.ndarray              # (m, j) float32 flat varyings (provoking vertex)
-    first_primitive: int          # this draw's triangles are primitives first .. first + m - 1
+    triangles: raster.Triangles
+    smooth: interpolation.Interpolants  # plane equations of the smooth varyings, packed
+    layout: dict                        # varying name -> slice of the packed columns
+    flat: dict                          # name -> (m, c) flat varyings (provoking vertex)
+    first_primitive: int                # this draw's triangles are primitives first .. first + m - 1
 
 
-def draw(vis: VisibilityBuffer, state: GLState, shading: str, attributes: dict, faces: np.ndarray,
-         uniforms: MeshUniforms, first_primitive: int) -> DrawRecord:
-    """glDrawElements(GL_TRIANGLES, ...) with a mesh program, up to and including the depth test."""
+def pack(varyings: dict, n: int):
+    """name -> (n, c) arrays as one (n, sum c) float32 array, and name -> column slice."""
+    layout, start = {}, 0
+    for name, a in varyings.items():
+        layout[name] = slice(start, start + a.shape[1])
+        start += a.shape[1]
+    packed = np.concatenate([a.astype(np.float32) for a in varyings.values()], axis=1) if varyings else np.zeros((n, 0), np.float32)
+    return packed, layout
+
+
+def draw(state: GLState, shading: str, attributes: dict, faces: np.ndarray, uniforms: MeshUniforms,
+         first_primitive: int, depth_test) -> DrawRecord:
+    """glDrawElements(GL_TRIANGLES, ...) with a mesh program, up to and including the depth test.
+
+    ``depth_test(pixel, depth_fixed, primitive, record, frags)`` is the per-fragment operation
+    that receives every fragment (the visibility buffer for opaque draws).
+    """
     size = (state.viewport.width, state.viewport.height)
     # 1. vertex shader (spec 11.1): gl_Position and the varyings of every vertex
     out = mesh_vertex_shader(shading, attributes, uniforms)
+    smooth, layout = pack(out.smooth, len(out.gl_Position))
+    flat_packed, flat_layout = pack(out.flat, len(out.gl_Position))
     # 2. primitive assembly (10.1): independent triangles
-    clip, smooth, flat = assembly.assemble_triangles(faces, out.gl_Position, out.smooth, out.flat)
+    clip, smooth, flat = assembly.assemble_triangles(faces, out.gl_Position, smooth, flat_packed)
     # 3. clipping against the view volume (13.7), attributes interpolated at new vertices
     clip, smooth, source = clipping.clip_triangles(clip, smooth)
     # flat varyings come from the provoking vertex (the last) of the original primitive (13.6)
@@ -51,18 +72,35 @@ def draw(vis: VisibilityBuffer, state: GLState, shading: str, attributes: dict, 
     tris = raster.setup_triangles(window, state.raster)
     interpolants = interpolation.setup(tris.window, smooth[tris.index], clip[tris.index, :, 3],
                                        state.raster.perspective_correct)
-    record = DrawRecord(shading, uniforms, tris, interpolants, flat[tris.index], first_primitive)
+    record = DrawRecord(shading, uniforms, tris, interpolants, layout,
+                        {name: flat[tris.index, s] for name, s in flat_layout.items()}, first_primitive)
     width = size[0]
     # 6. rasterization (14.6) -> 7. depth interpolation (14.6.3) -> 8. depth test (17.3.4)
     depth_plane = raster.planes(tris.window, tris.window[..., 2:3])
     for frags in raster.rasterize(tris, size):
         z = raster.evaluate_planes(depth_plane, frags.triangle, frags.x, frags.y)[:, 0]
-        vis.depth_test(state.depth, frags.y * width + frags.x, depth_to_fixed(z), frags.triangle + first_primitive)
+        depth_test(frags.y * width + frags.x, depth_to_fixed(z), frags.triangle + first_primitive, record, frags)
     return record
 
 
+def shade(rec: DrawRecord, tri: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The fragment shader (spec 15) at pixels (x, y) of triangles ``tri``: (k, 4) float32 RGBA."""
+    values = rec.smooth.at(tri, x, y)
+    smooth = {name: values[:, s] for name, s in rec.layout.items()}
+    flat = {name: a[tri] for name, a in rec.flat.items()}
+    derivatives = None
+    if "v_uv" in rec.layout:
+        # the derivatives over the 2x2 quad, from its first pixel and its neighbours in x and y,
+        # evaluated on this triangle's planes as the GPU's helper invocations are
+        x0, y0 = x & ~1, y & ~1
+        columns = rec.layout["v_uv"]
+        base = rec.smooth.at(tri, x0, y0)[:, columns]
+        derivatives = (rec.smooth.at(tri, x0 + 1, y0)[:, columns] - base, rec.smooth.at(tri, x0, y0 + 1)[:, columns] - base)
+    return mesh_fragment_shader(rec.shading, smooth, flat, rec.uniforms, derivatives)
+
+
 def resolve(vis: VisibilityBuffer, records: list[DrawRecord], framebuffer: Framebuffer) -> None:
-    """Shade the fragment each pixel kept (fragment shader, spec 15) and write colour and depth."""
+    """Shade the fragment each pixel kept and write colour and depth."""
     pixels, primitives, depth = vis.winners()
     width = vis.size[0]
     color = framebuffer.color.reshape(-1, 4)
@@ -71,40 +109,94 @@ def resolve(vis: VisibilityBuffer, records: list[DrawRecord], framebuffer: Frame
         mine = (primitives >= rec.first_primitive) & (primitives < rec.first_primitive + len(rec.triangles))
         if not mine.any():
             continue
-        tri = primitives[mine] - rec.first_primitive
         px, py = pixels[mine] % width, pixels[mine] // width
-        smooth = rec.smooth.at(tri, px, py)
-        rgba = mesh_fragment_shader(rec.shading, smooth, rec.flat[tri], rec.uniforms)
-        color[pixels[mine]] = float_to_unorm8(rgba)
+        color[pixels[mine]] = float_to_unorm8(shade(rec, primitives[mine] - rec.first_primitive, px, py))
+
+
+def blend(framebuffer: Framebuffer, pixel: np.ndarray, order: np.ndarray, rgba: np.ndarray) -> None:
+    """Blend fragments into the colour buffer in primitive order (spec 17.3.6).
+
+    glBlendFuncSeparate(SRC_ALPHA, ONE_MINUS_SRC_ALPHA, ONE, ONE_MINUS_SRC_ALPHA): colour
+    C = a_s C_s + (1 - a_s) C_d, alpha A = a_s + (1 - a_s) A_d, each result stored as 8 bits.
+    Fragments of the same pixel are applied one layer at a time, earliest primitive first.
+    """
+    color = framebuffer.color.reshape(-1, 4)
+    sort = np.lexsort((order, pixel))
+    pixel, rgba = pixel[sort], rgba[sort]
+    first = np.r_[True, pixel[1:] != pixel[:-1]]
+    layer = np.arange(len(pixel)) - np.maximum.accumulate(np.where(first, np.arange(len(pixel)), 0))
+    for k in range(int(layer.max()) + 1 if len(layer) else 0):
+        sel = layer == k
+        p, src = pixel[sel], rgba[sel]
+        dst = color[p].astype(np.float32) / np.float32(255.0)
+        a = src[:, 3:4]
+        out = np.concatenate([a * src[:, :3] + (1 - a) * dst[:, :3], a + (1 - a) * dst[:, 3:4]], axis=1)
+        color[p] = float_to_unorm8(out)
+
+
+def _samplers(material) -> dict:
+    made = {}
+    for key in ("texture", "specular_map", "bump_map"):
+        source = getattr(material, key)
+        made[key] = None if source is None else Sampler(load_texture(source), material.texture_filter, material.texture_wrap)
+    return made
 
 
 def render_scene(scene) -> Frame:
     """Render a :class:`glpipe.Scene` with the reference pipeline; same contract as the GPU's."""
     size = tuple(scene.size)
     state = GLState(viewport=Viewport(0, 0, *size),
-                    raster=RasterState(cull_enabled=scene.render.cull != "none", cull_face=scene.render.cull))
+                    raster=RasterState(cull_enabled=scene.render.cull != "none", cull_face=scene.render.cull,
+                                       perspective_correct=scene.render.perspective_correct))
     framebuffer = Framebuffer.cleared(size, scene.render.background)
     vis = VisibilityBuffer(size, int(framebuffer.depth.flat[0]))
     view, projection = camera.camera_matrices(scene.camera, size)
     lights = light_arrays(scene)
     eye = np.asarray(scene.camera.eye, dtype=np.float32)
-    records, first = [], 0
-    for obj in scene.objects:
+    opaque_records, transparent, first = [], [], 0
+
+    def opaque_test(pixel, depth, primitive, record, frags):
+        vis.depth_test(state.depth, pixel, depth, primitive)
+
+    for index in draw_order(scene):
+        obj = scene.objects[index]
         shading = scene.shading_of(obj)
         model, mvp, normal = camera.object_matrices(obj, view, projection)
-        uniforms = MeshUniforms(mvp, model, normal, eye, lights, material_terms(lights, obj.material),
-                                obj.material.shininess)
-        mesh = obj.load_mesh()
-        if shading == "flat":
-            f = mesh.flat
-            attributes = {"a_position": f.positions, "a_normal": f.normals, "a_centroid": f.centroids}
-            faces = np.arange(len(f.positions)).reshape(-1, 3)
+        m = obj.material
+        uniforms = MeshUniforms(mvp, model, normal, eye, lights, material_terms(lights, m), m.shininess,
+                                np.asarray(m.uv_scale, dtype=np.float32), m.opacity, m.bump_scale, **_samplers(m))
+        attributes, faces = mesh_attributes(obj.load_mesh(), shading, tangents=m.bump_map is not None)
+        if not m.transparent:
+            record = draw(state, shading, attributes, faces, uniforms, first, opaque_test)
+            opaque_records.append(record)
+            first += len(record.triangles)
         else:
-            attributes = {"a_position": mesh.positions, "a_normal": mesh.normals}
-            faces = mesh.faces
-        record = draw(vis, state, shading, attributes, faces, uniforms, first)
-        records.append(record)
-        first += len(record.triangles)
-    resolve(vis, records, framebuffer)
+            transparent.append((shading, attributes, faces, uniforms))
+    resolve(vis, opaque_records, framebuffer)
+
+    depth_buffer = framebuffer.depth.reshape(-1)
+    for shading, attributes, faces, uniforms in transparent:
+        # depth-tested against what is drawn, without writing depth (glDepthMask(GL_FALSE))
+        passed = []
+
+        def transparent_test(pixel, depth, primitive, record, frags):
+            keep = depth < depth_buffer[pixel]
+            passed.append((frags.triangle[keep], frags.x[keep], frags.y[keep], primitive[keep], pixel[keep]))
+
+        record = draw(state, shading, attributes, faces, uniforms, 0, transparent_test)
+        for tri, x, y, order, pixel in passed:
+            blend(framebuffer, pixel, order, shade(record, tri, x, y))
     # GL's rows start at the bottom; a Frame's row 0 is the top of the picture
     return Frame(framebuffer.color[::-1], fixed_to_depth(framebuffer.depth)[::-1], "cpu")
+
+
+def mesh_attributes(mesh, shading: str, tangents: bool = False):
+    """(attributes, faces) the mesh program reads: indexed, or unindexed corners for flat shading."""
+    if shading == "flat":
+        f = mesh.flat
+        attributes = {"a_position": f.positions, "a_normal": f.normals, "a_centroid": f.centroids, "a_uv": f.uvs}
+        return attributes, np.arange(len(f.positions)).reshape(-1, 3)
+    attributes = {"a_position": mesh.positions, "a_normal": mesh.normals, "a_uv": mesh.uvs}
+    if tangents:
+        attributes["a_tangent"] = mesh.tangents
+    return attributes, mesh.faces

@@ -2,15 +2,17 @@
 
 Matrix-vector products are summed column by column in float32, in the order llvmpipe's
 compiled shader does (``((m0 x + m1 y) + m2 z) + m3 w``, no fused multiply-add), so the clip
-coordinates are the GPU's to the bit.
+coordinates are the GPU's to the bit. Varyings travel as dicts of (n, c) float32 arrays named
+as in shaders/mesh_varyings.glsl.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from .shading import illuminate, normalize
+from .shading import dot, illuminate, normalize
+from .texture import Sampler, level_of_detail, sample
 
 F32 = np.float32
 
@@ -30,23 +32,14 @@ def homogeneous(p: np.ndarray) -> np.ndarray:
     return np.concatenate([p.astype(F32), np.ones((len(p), 1), dtype=F32)], axis=1)
 
 
-@dataclass
-class VertexOutput:
-    """What the vertex stage hands on.
-
-    gl_Position : (n, 4) float32 clip coordinates
-    smooth      : (n, k) float32 varyings interpolated across the primitive
-    flat        : (n, j) float32 varyings taken from the provoking vertex
-    """
-
-    gl_Position: np.ndarray
-    smooth: np.ndarray
-    flat: np.ndarray
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
 
 
 @dataclass
 class MeshUniforms:
-    """The uniforms of shaders/mesh.vert and mesh.frag (see glpipe/gpu/renderer.py)."""
+    """The uniforms and samplers of mesh.vert and mesh.frag (see glpipe/gpu/renderer.py)."""
 
     mvp: np.ndarray        # (4, 4) float32
     model: np.ndarray      # (4, 4) float32
@@ -55,36 +48,92 @@ class MeshUniforms:
     lights: object         # LightArrays
     terms: object          # MaterialTerms
     shininess: float
+    uv_scale: np.ndarray = field(default_factory=lambda: np.ones(2, dtype=F32))
+    opacity: float = 1.0
+    bump_scale: float = 1.0
+    texture: Sampler | None = None
+    specular_map: Sampler | None = None
+    bump_map: Sampler | None = None
+
+    @property
+    def uses_uv(self) -> bool:
+        return any(s is not None for s in (self.texture, self.specular_map, self.bump_map))
+
+
+@dataclass
+class VertexOutput:
+    """gl_Position (n, 4) float32, and the smooth and flat varyings, name -> (n, c) float32."""
+
+    gl_Position: np.ndarray
+    smooth: dict
+    flat: dict
 
 
 def mesh_vertex_shader(shading: str, attributes: dict, u: MeshUniforms) -> VertexOutput:
-    """mesh.vert for one shading mode; ``attributes`` holds a_position, a_normal (and a_centroid)."""
+    """mesh.vert for one shading mode; ``attributes``: a_position, a_normal, a_uv, a_tangent, a_centroid."""
     position = homogeneous(attributes["a_position"])
     gl_Position = mat_vec(u.mvp, position)
-    n = len(position)
-    empty = np.zeros((n, 0), dtype=F32)
-    if shading == "flat":
-        # one intensity per polygon: its face normal, evaluated at its centroid
-        face_centre = mat_vec(u.model, homogeneous(attributes["a_centroid"]))[:, :3]
-        normal = normalize(mat_vec(u.normal, attributes["a_normal"]))
-        v_color = np.clip(illuminate(face_centre, normal, u.eye, u.lights, u.terms, u.shininess), 0.0, 1.0)
-        return VertexOutput(gl_Position, empty, v_color)
-    world = mat_vec(u.model, position)[:, :3]
-    normal = mat_vec(u.normal, attributes["a_normal"])
-    if shading == "gouraud":
-        # lighting at the vertex, clamped as GL clamps vertex colours, then interpolated
-        v_color = np.clip(illuminate(world, normalize(normal), u.eye, u.lights, u.terms, u.shininess), 0.0, 1.0)
-        return VertexOutput(gl_Position, v_color.astype(F32), empty)
-    return VertexOutput(gl_Position, np.concatenate([world, normal], axis=1).astype(F32), empty)
-
-
-def mesh_fragment_shader(shading: str, smooth: np.ndarray, flat: np.ndarray, u: MeshUniforms) -> np.ndarray:
-    """mesh.frag: (k, 4) float32 colours from interpolated (k, .) varyings."""
-    if shading == "phong":
-        world, normal = smooth[:, :3], smooth[:, 3:6]
-        color = np.clip(illuminate(world, normalize(normal), u.eye, u.lights, u.terms, u.shininess), 0.0, 1.0)
-    elif shading == "gouraud":
-        color = smooth[:, :3]
+    smooth, flat = {}, {}
+    if u.uses_uv:
+        smooth["v_uv"] = attributes["a_uv"].astype(F32) * u.uv_scale
+    if shading in ("flat", "gouraud"):
+        if shading == "flat":
+            # one intensity per polygon: its face normal, evaluated at its centroid
+            where = mat_vec(u.model, homogeneous(attributes["a_centroid"]))[:, :3]
+        else:
+            # lighting at the vertex, then interpolated
+            where = mat_vec(u.model, position)[:, :3]
+        diffuse, specular = illuminate(where, normalize(mat_vec(u.normal, attributes["a_normal"])), u.eye, u.lights,
+                                       u.terms, u.shininess)
+        out = flat if shading == "flat" else smooth
+        out["v_diffuse"] = np.clip(diffuse, F32(0), F32(1))
+        out["v_specular"] = np.clip(specular, F32(0), F32(1))
     else:
-        color = flat[:, :3]
-    return np.concatenate([color, np.ones((len(color), 1), dtype=F32)], axis=1)
+        smooth["v_world_position"] = mat_vec(u.model, position)[:, :3]
+        smooth["v_world_normal"] = mat_vec(u.normal, attributes["a_normal"])
+        if u.bump_map is not None:
+            tangent = attributes["a_tangent"].astype(F32)
+            smooth["v_world_tangent"] = np.concatenate([mat_vec(u.model[:3, :3], tangent[:, :3]), tangent[:, 3:]], axis=1)
+    return VertexOutput(gl_Position, smooth, flat)
+
+
+def bumped(N: np.ndarray, tangent: np.ndarray, uv: np.ndarray, u: MeshUniforms) -> np.ndarray:
+    """mesh.frag's bumped(): N' = normalize(N - bump_scale (dh/du T + dh/dv B))."""
+    T = normalize(tangent[:, :3] - N * dot(N, tangent[:, :3])[:, None])
+    B = tangent[:, 3:4] * cross(N, T)
+    w, h = u.bump_map.texture.size
+    du = np.array([F32(1.0) / F32(w), 0], dtype=F32)
+    dv = np.array([0, F32(1.0) / F32(h)], dtype=F32)
+    height = lambda st: sample(u.bump_map, st, np.zeros(len(st), dtype=F32))[:, 0]  # textureLod(..., 0.0).r
+    dh_du = F32(0.5) * (height(uv + du) - height(uv - du))
+    dh_dv = F32(0.5) * (height(uv + dv) - height(uv - dv))
+    return normalize(N - F32(u.bump_scale) * (dh_du[:, None] * T + dh_dv[:, None] * B))
+
+
+def mesh_fragment_shader(shading: str, smooth: dict, flat: dict, u: MeshUniforms, uv_derivatives=None) -> np.ndarray:
+    """mesh.frag: (k, 4) float32 colours from the fragments' varyings.
+
+    uv_derivatives : ((k, 2), (k, 2)) d(uv)/dx and d(uv)/dy over each fragment's 2x2 quad,
+    for the mipmap level of detail.
+    """
+    if shading == "phong":
+        N = normalize(smooth["v_world_normal"])
+        if u.bump_map is not None:
+            N = bumped(N, smooth["v_world_tangent"], smooth["v_uv"], u)
+        diffuse, specular = illuminate(smooth["v_world_position"], N, u.eye, u.lights, u.terms, u.shininess)
+    else:
+        source = flat if shading == "flat" else smooth
+        diffuse, specular = source["v_diffuse"], source["v_specular"]
+    albedo = np.ones((len(diffuse), 4), dtype=F32)
+    if u.texture is not None:
+        albedo = sample(u.texture, smooth["v_uv"], _lod(u.texture, uv_derivatives))
+    if u.specular_map is not None:
+        specular = specular * sample(u.specular_map, smooth["v_uv"], _lod(u.specular_map, uv_derivatives))[:, :3]
+    color = np.clip(diffuse * albedo[:, :3] + specular, F32(0), F32(1))
+    return np.concatenate([color, (F32(u.opacity) * albedo[:, 3:4]).astype(F32)], axis=1)
+
+
+def _lod(sampler: Sampler, uv_derivatives):
+    if sampler.filter != "mipmap" or uv_derivatives is None:
+        return None
+    return level_of_detail(sampler.texture, *uv_derivatives)

@@ -2,6 +2,8 @@
 
     I = I_a k_a + sum_p att(d_p) I_p (k_d max(N.L_p, 0) + k_s max(R_p.V, 0)^n)
 
+returned in two parts: the ambient and diffuse terms, and the specular terms.
+
 Arrays carry one row per point: P, N are (n, 3) float32. The uniforms are the same packed arrays
 the GPU receives (glpipe/lighting.py).
 """
@@ -48,13 +50,15 @@ def attenuation(lights: LightArrays, d_light: np.ndarray, d_eye: np.ndarray) -> 
 
 
 def illuminate(P: np.ndarray, N: np.ndarray, eye: np.ndarray, lights: LightArrays, terms: MaterialTerms,
-               shininess: float) -> np.ndarray:
-    """(n, 3) float32 unclamped intensity at world points P with unit normals N (GLSL illuminate)."""
+               shininess: float):
+    """GLSL illuminate(): ((n, 3), (n, 3)) float32 unclamped ambient + diffuse and specular parts
+    at world points P with unit normals N."""
     P = P.astype(F32, copy=False)
     N = N.astype(F32, copy=False)
     to_eye = eye.astype(F32) - P
     V = normalize(to_eye)
-    I = np.broadcast_to(terms.ambient, P.shape).astype(F32)
+    diffuse = np.broadcast_to(terms.ambient, P.shape).astype(F32)
+    specular = np.zeros(P.shape, dtype=F32)
     n = F32(shininess)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         for p in range(lights.count):
@@ -74,6 +78,6 @@ def illuminate(P: np.ndarray, N: np.ndarray, eye: np.ndarray, lights: LightArray
                 s = dot(reflect(-L, N), V)
             # a light behind the surface (N.L <= 0) gives neither diffuse nor highlight
             highlight = np.where((n_dot_l > 0) & (s > 0), np.power(np.maximum(s, F32(0)), n), F32(0.0))
-            I = I + att[:, None] * (terms.diffuse[p] * np.maximum(n_dot_l, F32(0.0))[:, None]
-                                    + terms.specular[p] * highlight[:, None])
-    return I.astype(F32)
+            diffuse = diffuse + att[:, None] * (terms.diffuse[p] * np.maximum(n_dot_l, F32(0.0))[:, None])
+            specular = specular + att[:, None] * (terms.specular[p] * highlight[:, None])
+    return diffuse.astype(F32), specular.astype(F32)

@@ -25,20 +25,29 @@ class GLContext:
     ctx: object
     kind: str
 
-    def gl_string(self, name: int) -> str | None:
-        """glGetString(name), which moderngl does not expose (e.g. the GLSL version)."""
+    def function(self, name: str, restype, argtypes):
+        """A GL entry point moderngl does not expose, as a ctypes function (or None if missing).
+
+        restype / argtypes use the names "uint", "int", "str" (C string) or None for void.
+        """
         import ctypes
 
+        types = {"uint": ctypes.c_uint, "int": ctypes.c_int, "str": ctypes.c_char_p, None: None}
         if self.kind == "osmesa":
-            address = self.ctx.extra["osmesa_loader"].load_opengl_function("glGetString")
+            address = self.ctx.extra["osmesa_loader"].load_opengl_function(name)
         else:
             lib = ctypes.CDLL("libEGL.so.1")
             lib.eglGetProcAddress.restype = ctypes.c_void_p
             lib.eglGetProcAddress.argtypes = [ctypes.c_char_p]
-            address = lib.eglGetProcAddress(b"glGetString")
+            address = lib.eglGetProcAddress(name.encode())
         if not address:
             return None
-        value = ctypes.CFUNCTYPE(ctypes.c_char_p, ctypes.c_uint)(address)(name)
+        return ctypes.CFUNCTYPE(types[restype], *(types[a] for a in argtypes))(address)
+
+    def gl_string(self, name: int) -> str | None:
+        """glGetString(name), which moderngl does not expose (e.g. the GLSL version)."""
+        get_string = self.function("glGetString", "str", ("uint",))
+        value = get_string(name) if get_string else None
         return value.decode() if value else None
 
     def info(self) -> dict:

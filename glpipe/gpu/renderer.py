@@ -1,7 +1,8 @@
-"""Draw a scene with OpenGL: programs, meshes and framebuffers made once and reused.
+"""Draw a scene with OpenGL: programs, meshes, textures and framebuffers made once and reused.
 
-A scene's draw list (program, vertex array and uniform bytes per object) is prepared once and
-cached by the scene's value, so a steady-state frame is: clear, changed uniforms, draws, read-back.
+A scene's draw list (program, vertex array, textures and uniform bytes per object, in
+glpipe/order.py's order) is prepared once and cached by the scene's value, so a steady-state
+frame is: clear, changed uniforms, draws, read-back.
 """
 from __future__ import annotations
 
@@ -13,11 +14,17 @@ from .. import camera
 from ..errors import ContextError
 from ..frame import Frame
 from ..lighting import light_arrays, material_terms
+from ..order import draw_order
+from ..textures import load_texture
 from .context import GLContext, gl_context
 from .program import build_program, shader_dir
 
 SHADING_DEFINES = {"flat": "SHADING_FLAT", "gouraud": "SHADING_GOURAUD", "phong": "SHADING_PHONG"}
 PREPARED_SCENES = 16
+TEXTURE_UNITS = {"texture": 0, "specular_map": 1, "bump_map": 2}
+ATTRIBUTE_FORMATS = {"a_position": "3f", "a_normal": "3f", "a_centroid": "3f", "a_uv": "2f", "a_tangent": "4f"}
+GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T = 0x2802, 0x2803
+GL_WRAP = {"repeat": 0x2901, "clamp": 0x812F, "mirror": 0x8370}  # REPEAT, CLAMP_TO_EDGE, MIRRORED_REPEAT
 
 
 @dataclass(frozen=True)
@@ -29,18 +36,26 @@ class ProgramKey:
     point_mask: int
     attenuation: int
     blinn: bool
+    texture: bool = False
+    specular_map: bool = False
+    bump: bool = False
+    perspective: bool = True
 
     def defines(self) -> dict:
         return {SHADING_DEFINES[self.shading]: 1, "LIGHT_COUNT": self.light_count,
                 "POINT_LIGHT_MASK": self.point_mask, "ATTENUATION": self.attenuation,
-                "BLINN": "true" if self.blinn else "false"}
+                "BLINN": "true" if self.blinn else "false", "HAS_TEXTURE": int(self.texture),
+                "HAS_SPECULAR_MAP": int(self.specular_map), "HAS_BUMP": int(self.bump),
+                "PERSPECTIVE_CORRECT": int(self.perspective)}
 
 
 @dataclass
 class Draw:
     program: object
     vao: object
-    uniforms: dict  # name -> bytes, already trimmed to what the program declares
+    uniforms: dict        # name -> bytes, already trimmed to what the program declares
+    textures: list        # (unit, texture, sampler)
+    transparent: bool
 
 
 class GpuRenderer:
@@ -53,6 +68,8 @@ class GpuRenderer:
         self._buffers: dict[tuple, tuple] = {}
         self._vaos: dict[tuple, tuple] = {}
         self._targets: dict[tuple[int, int], object] = {}
+        self._textures: dict = {}
+        self._samplers: dict = {}
         self._prepared: dict = {}
         self._written: dict[int, dict] = {}  # program id -> uniform name -> last bytes
 
@@ -64,20 +81,22 @@ class GpuRenderer:
         return self._programs[key]
 
     def buffers(self, mesh, flat: bool) -> dict:
-        """GL buffers of a mesh's arrays (indexed, or unindexed for flat shading), uploaded once."""
+        """GL buffers of a mesh's arrays (indexed, or unindexed for flat shading), uploaded once each."""
         key = (id(mesh), flat)
         cached = self._buffers.get(key)
         if cached is None or cached[0] is not mesh:
+            # the mesh is kept in the cache so its id() cannot be reused by another mesh
+            cached = self._buffers[key] = (mesh, {})
+        made = cached[1]
+        if not made:
             if flat:
                 f = mesh.flat
-                arrays = {"a_position": f.positions, "a_normal": f.normals, "a_centroid": f.centroids}
+                arrays = {"a_position": f.positions, "a_normal": f.normals, "a_centroid": f.centroids, "a_uv": f.uvs}
             else:
-                arrays = {"a_position": mesh.positions, "a_normal": mesh.normals, "index": mesh.faces}
-            buffers = {name: self.ctx.buffer(np.ascontiguousarray(a, dtype="u4" if name == "index" else "f4").tobytes())
-                       for name, a in arrays.items()}
-            # the mesh is kept in the cache so its id() cannot be reused by another mesh
-            cached = self._buffers[key] = (mesh, buffers)
-        return cached[1]
+                arrays = {"a_position": mesh.positions, "a_normal": mesh.normals, "a_uv": mesh.uvs, "index": mesh.faces}
+            for name, a in arrays.items():
+                made[name] = self.ctx.buffer(np.ascontiguousarray(a, dtype="u4" if name == "index" else "f4").tobytes())
+        return made
 
     def vertex_array(self, mesh, key: ProgramKey):
         """The VAO binding a mesh's buffers to one program."""
@@ -86,10 +105,39 @@ class GpuRenderer:
         if cached is None or cached[0] is not mesh:
             program = self.program(key)
             buffers = self.buffers(mesh, key.shading == "flat")
-            content = [(buf, "3f", name) for name, buf in buffers.items() if name in program]
+            if "a_tangent" in program and "a_tangent" not in buffers:
+                buffers["a_tangent"] = self.ctx.buffer(np.ascontiguousarray(mesh.tangents, dtype="f4").tobytes())
+            content = [(buf, ATTRIBUTE_FORMATS[name], name) for name, buf in buffers.items() if name in program]
             vao = self.ctx.vertex_array(program, content, index_buffer=buffers.get("index"), index_element_size=4)
             cached = self._vaos[cache_key] = (mesh, vao)
         return cached[1]
+
+    def texture(self, source):
+        """A GL texture holding every level of glpipe's mipmap chain (the CPU samples the same)."""
+        if source not in self._textures:
+            tex = load_texture(source)
+            gl_tex = self.ctx.texture(tex.size, 4, tex.levels[0].tobytes())
+            if len(tex.levels) > 1:
+                gl_tex.build_mipmaps(0, len(tex.levels) - 1)  # allocates the levels; replaced below
+                for k, level in enumerate(tex.levels[1:], 1):
+                    gl_tex.write(level.tobytes(), level=k)
+            self._textures[source] = (tex, gl_tex)
+        return self._textures[source][1]
+
+    def sampler(self, filter_mode: str, wrap: str):
+        key = (filter_mode, wrap)
+        if key not in self._samplers:
+            import moderngl
+
+            minify = {"nearest": moderngl.NEAREST, "linear": moderngl.LINEAR, "mipmap": moderngl.LINEAR_MIPMAP_LINEAR}[filter_mode]
+            magnify = moderngl.NEAREST if filter_mode == "nearest" else moderngl.LINEAR
+            sampler = self.ctx.sampler(filter=(minify, magnify), anisotropy=1.0)
+            # moderngl knows repeat and clamp; GL's wrap modes are set directly, mirror included
+            set_parameter = self.context.function("glSamplerParameteri", None, ("uint", "int", "int"))
+            for axis in (GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T):
+                set_parameter(getattr(sampler, "glo", None) or sampler._glo, axis, GL_WRAP[wrap])
+            self._samplers[key] = sampler
+        return self._samplers[key]
 
     def target(self, size: tuple[int, int]):
         if size not in self._targets:
@@ -112,18 +160,34 @@ class GpuRenderer:
         lights = light_arrays(scene)
         eye = np.asarray(scene.camera.eye, dtype="f4")
         draws = []
-        for obj in scene.objects:
-            key = ProgramKey(scene.shading_of(obj), lights.count, lights.point_mask, lights.attenuation, lights.blinn)
+        for index in draw_order(scene):
+            obj = scene.objects[index]
+            m = obj.material
+            key = ProgramKey(scene.shading_of(obj), lights.count, lights.point_mask, lights.attenuation, lights.blinn,
+                             m.texture is not None, m.specular_map is not None, m.bump_map is not None,
+                             scene.render.perspective_correct)
             program = self.program(key)
             model, mvp, normal = camera.object_matrices(obj, view, projection)
-            terms = material_terms(lights, obj.material)
+            terms = material_terms(lights, m)
             values = {
                 "u_mvp": mvp.T, "u_model": model.T, "u_normal_matrix": normal.T, "u_eye": eye,
                 "u_light_vector": lights.vectors, "u_attenuation_coefficients": lights.coefficients,
                 "u_ambient_term": terms.ambient, "u_light_diffuse": terms.diffuse, "u_light_specular": terms.specular,
-                "u_shininess": np.float32(obj.material.shininess),
+                "u_shininess": np.float32(m.shininess), "u_uv_scale": np.asarray(m.uv_scale, "f4"),
+                "u_opacity": np.float32(m.opacity), "u_bump_scale": np.float32(m.bump_scale),
             }
-            draws.append(Draw(program, self.vertex_array(obj.load_mesh(), key), _uniform_bytes(program, values)))
+            textures = []
+            for name, unit in TEXTURE_UNITS.items():
+                source = getattr(m, name)
+                if source is None:
+                    continue
+                gl_tex = self.texture(source)
+                values[f"u_{name}"] = np.int32(unit)
+                if name == "bump_map":
+                    values["u_bump_texel"] = (1.0 / np.asarray(gl_tex.size, dtype="f4")).astype("f4")
+                textures.append((unit, gl_tex, self.sampler(m.texture_filter, m.texture_wrap)))
+            draws.append(Draw(program, self.vertex_array(obj.load_mesh(), key), _uniform_bytes(program, values),
+                              textures, m.transparent))
         if len(self._prepared) >= PREPARED_SCENES:
             self._prepared.pop(next(iter(self._prepared)))
         self._prepared[scene] = draws
@@ -139,20 +203,34 @@ class GpuRenderer:
         fbo = self.target(size)
         fbo.use()
         ctx.viewport = (0, 0, *size)
+        fbo.depth_mask = True
         fbo.clear(*scene.render.background, depth=1.0)
         culling = scene.render.cull != "none"
         ctx.enable_only(moderngl.DEPTH_TEST | (moderngl.CULL_FACE if culling else 0))
         ctx.depth_func = "<"
         ctx.front_face = "ccw"
+        ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA)
         if culling:
             ctx.cull_face = scene.render.cull
+        blending = False
         for draw in draws:
+            if draw.transparent and not blending:
+                # transparent objects, back to front: blended, depth-tested, not writing depth
+                ctx.enable(moderngl.BLEND)
+                fbo.depth_mask = False
+                blending = True
             written = self._written.setdefault(id(draw.program), {})
             for name, data in draw.uniforms.items():
                 if written.get(name) != data:
                     draw.program[name].write(data)
                     written[name] = data
+            for unit, gl_tex, sampler in draw.textures:
+                gl_tex.use(location=unit)
+                sampler.use(location=unit)
             draw.vao.render(moderngl.TRIANGLES)
+        if blending:
+            ctx.disable(moderngl.BLEND)
+            fbo.depth_mask = True
         width, height = size
         color = np.frombuffer(fbo.read(components=4, alignment=1), dtype=np.uint8).reshape(height, width, 4)
         depth = np.frombuffer(fbo.read(components=1, attachment=-1, alignment=1, dtype="f4"),
@@ -168,7 +246,8 @@ def _uniform_bytes(program, values: dict) -> dict:
         if name not in program:  # the compiler drops uniforms a variant does not use
             continue
         uniform = program[name]
-        array = np.asarray(value, dtype="f4")
+        array = np.asarray(value)
+        array = array.astype("i4" if array.dtype.kind in "iu" else "f4")
         if array.ndim == 2 and uniform.array_length < len(array) and uniform.dimension != array.size:
             array = array[: uniform.array_length]  # the compiler may shorten a uniform array
         out[name] = np.ascontiguousarray(array).tobytes()

@@ -1,0 +1,110 @@
+"""Texture sampling as the GL spec writes it (OpenGL 4.5, sections 8.14 and 8.17).
+
+Coordinates (s, t) in [0, 1] cover the texture; texel (i, j) of a level w x h has its centre at
+((i + 1/2) / w, (j + 1/2) / h). Filters: GL_NEAREST, GL_LINEAR (bilinear) and
+GL_LINEAR_MIPMAP_LINEAR (trilinear), with the level of detail from the screen-space derivatives
+of (s, t) over each 2x2 pixel quad, as GPUs compute it.
+
+Where implementations may differ (the spec allows it): the scale factor rho may be
+approximated, lambda = log2(rho) may be computed with less precision, and the bilinear and
+trilinear weights may be rounded to a few bits. The compare tolerance of the texture scenes
+(2/255 on 99.5% of pixels; nearest filtering: a pixel of position deviation) covers those.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..textures import Texture
+
+F32 = np.float32
+# the weight between two mipmap levels keeps this many fractional bits of lambda: the spec leaves
+# the precision open, and 5 bits (truncated) agree best with llvmpipe (measured over the texture
+# scenes: pixels more than 2/255 apart fell from 0.5% to 0.1-0.2%)
+LOD_FRACTION_BITS = 5
+
+
+@dataclass(frozen=True)
+class Sampler:
+    """A texture with its sampler state: filter "nearest" | "linear" | "mipmap", wrap "repeat" | "clamp" | "mirror"."""
+
+    texture: Texture
+    filter: str = "mipmap"
+    wrap: str = "repeat"
+
+
+def wrap_index(i: np.ndarray, size: int, mode: str) -> np.ndarray:
+    """Integer texel indices wrapped into [0, size) (spec 8.14.2, table 8.20)."""
+    if mode == "repeat":
+        return np.mod(i, size)
+    if mode == "clamp":  # GL_CLAMP_TO_EDGE
+        return np.clip(i, 0, size - 1)
+    # GL_MIRRORED_REPEAT: the texture, then its mirror image, repeated
+    m = np.mod(i, 2 * size)
+    return np.where(m < size, m, 2 * size - 1 - m)
+
+
+def texel_fetch(level: np.ndarray, i: np.ndarray, j: np.ndarray, wrap: str) -> np.ndarray:
+    """(k, 4) float32 in [0, 1]: texels (i, j) of a (h, w, 4) uint8 level after wrapping."""
+    h, w = level.shape[:2]
+    return level[wrap_index(j, h, wrap), wrap_index(i, w, wrap)].astype(F32) / F32(255.0)
+
+
+def nearest(level: np.ndarray, st: np.ndarray, wrap: str) -> np.ndarray:
+    """GL_NEAREST: the texel containing (s, t): i = floor(s w), j = floor(t h)."""
+    h, w = level.shape[:2]
+    i = np.floor(st[:, 0] * F32(w)).astype(np.int64)
+    j = np.floor(st[:, 1] * F32(h)).astype(np.int64)
+    return texel_fetch(level, i, j, wrap)
+
+
+def bilinear(level: np.ndarray, st: np.ndarray, wrap: str) -> np.ndarray:
+    """GL_LINEAR: the four texels around (s, t), weighted by the distances to their centres."""
+    h, w = level.shape[:2]
+    u = st[:, 0] * F32(w) - F32(0.5)
+    v = st[:, 1] * F32(h) - F32(0.5)
+    i0 = np.floor(u).astype(np.int64)
+    j0 = np.floor(v).astype(np.int64)
+    a = (u - i0).astype(F32)[:, None]
+    b = (v - j0).astype(F32)[:, None]
+    t00, t10 = texel_fetch(level, i0, j0, wrap), texel_fetch(level, i0 + 1, j0, wrap)
+    t01, t11 = texel_fetch(level, i0, j0 + 1, wrap), texel_fetch(level, i0 + 1, j0 + 1, wrap)
+    return (1 - a) * (1 - b) * t00 + a * (1 - b) * t10 + (1 - a) * b * t01 + a * b * t11
+
+
+def level_of_detail(texture: Texture, dst_dx: np.ndarray, dst_dy: np.ndarray) -> np.ndarray:
+    """(k,) lambda = log2(rho) from (k, 2) derivatives of (s, t) along window x and y (spec 8.14.1).
+
+    rho = max(|d(u, v)/dx|, |d(u, v)/dy|), u = s w and v = t h in texels of level 0.
+    """
+    w, h = texture.size
+    scale = np.array([w, h], dtype=F32)
+    rho_x = np.sqrt(np.sum((dst_dx * scale) ** 2, axis=1))
+    rho_y = np.sqrt(np.sum((dst_dy * scale) ** 2, axis=1))
+    with np.errstate(divide="ignore"):
+        return np.log2(np.maximum(rho_x, rho_y)).astype(F32)
+
+
+def sample(sampler: Sampler, st: np.ndarray, lod: np.ndarray | None = None) -> np.ndarray:
+    """GLSL texture(): (k, 4) float32 RGBA at (k, 2) coordinates; ``lod`` is lambda for mipmaps."""
+    levels = sampler.texture.levels
+    st = st.astype(F32)
+    if sampler.filter == "nearest":
+        return nearest(levels[0], st, sampler.wrap)
+    if sampler.filter == "linear" or lod is None:
+        return bilinear(levels[0], st, sampler.wrap)
+    # GL_LINEAR_MIPMAP_LINEAR: magnification (lambda <= 0) samples level 0; minification blends
+    # the two levels around lambda (spec 8.14.3)
+    top = len(levels) - 1
+    step = F32(1 << LOD_FRACTION_BITS)
+    d = np.clip(np.floor(lod * step) / step, 0.0, top)
+    d0 = np.floor(d).astype(np.int64)
+    frac = (d - d0).astype(F32)[:, None]
+    out = np.empty((len(st), 4), dtype=F32)
+    for k in np.unique(d0):
+        sel = d0 == k
+        lower = bilinear(levels[k], st[sel], sampler.wrap)
+        upper = bilinear(levels[min(k + 1, top)], st[sel], sampler.wrap)
+        out[sel] = lower + frac[sel] * (upper - lower)
+    return out
