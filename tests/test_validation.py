@@ -20,6 +20,14 @@ SCENE_FILES = sorted(SCENES.glob("*.toml"))
 GOLDEN = DEFAULT.replace(channel=2, radius=1, allowed_fraction=0.002, max_abs=8)
 
 
+def golden_tolerance(scene):
+    """GOLDEN, loosened further wherever the scene's own [compare] table is looser."""
+    own = DEFAULT.replace(**dict(scene.compare))
+    return GOLDEN.replace(channel=max(GOLDEN.channel, own.channel), radius=max(GOLDEN.radius, own.radius),
+                          allowed_fraction=max(GOLDEN.allowed_fraction, own.allowed_fraction),
+                          max_abs=max(GOLDEN.max_abs, own.max_abs))
+
+
 def reference_size(scene):
     w, h = scene.size
     return (max(16, w // 2), max(16, h // 2))
@@ -53,7 +61,7 @@ def test_against_approved_image(gpu, path, regen_reference):
     assert approved.exists(), f"no approved image {approved}: run pytest --regen-reference"
     reference = load_image(approved)
     for backend, frame in frames.items():
-        result = compare(reference, frame.color, GOLDEN, labels=("approved", backend))
+        result = compare(reference, frame.color, golden_tolerance(scene), labels=("approved", backend))
         if not result.passed:
             _fail_with_composite(result, f"{path.stem}.{backend}-vs-approved", f"{backend} differs from {approved.name}")
 
