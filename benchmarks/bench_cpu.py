@@ -52,6 +52,11 @@ def main():
         g, c = medians(scene, args.repeats)
         print(f"{s:>6} {20 * 4 ** s:>9} {w:>4}x{w:<4}  {g * 1e3:8.1f}  {c * 1e3:8.1f}  {c / g:7.2f}")
     if not args.quick:
+        print("textured scenes at 512x512 (trilinear mipmaps; bump, specular map and colour texture):")
+        for name in ("texture_perspective", "bump_sphere", "transparency"):
+            scene = glpipe.load_scene(ROOT / "scenes" / f"{name}.toml").with_size((512, 512))
+            g, c = medians(scene, args.repeats)
+            print(f"{name:>26}  {g * 1e3:8.1f}  {c * 1e3:8.1f}  {c / g:7.2f}")
         scene = glpipe.parse_scene(SCENE.format(w=2048, h=2048, s=5))
         tracemalloc.start()
         glpipe.render(scene, backend="cpu")
