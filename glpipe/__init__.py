@@ -10,6 +10,15 @@ from .frame import Frame
 from .render import render
 from .scene import Scene, load_scene, parse_scene
 
-__all__ = ["Comparison", "ContextError", "Frame", "compare", "GlpipeError", "Scene", "SceneError", "ShaderError", "load_scene",
+__all__ = ["Comparison", "ContextError", "Frame", "Playground", "compare", "GlpipeError", "Scene", "SceneError", "ShaderError", "load_scene",
            "parse_scene", "render"]
 __version__ = "0.1.0"
+
+
+def __getattr__(name):
+    # the playground pulls in the GL context code: imported on first use only
+    if name == "Playground":
+        from .playground import Playground
+
+        return Playground
+    raise AttributeError(f"module 'glpipe' has no attribute {name!r}")

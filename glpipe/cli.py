@@ -1,4 +1,4 @@
-"""``glpipe render | compare | diff | info`` — the command line.
+"""``glpipe render | compare | diff | play | info`` — the command line.
 
 Exit codes: 0 success; 1 a comparison found a difference beyond tolerance; 2 bad input or
 environment. Every error is one line on stderr, without a traceback.
@@ -52,6 +52,23 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument("-o", "--output", help="composite PNG")
     d.add_argument("--json", help="write the metrics to this JSON file")
     _tolerance_options(d)
+
+    p = sub.add_parser("play", help="render a fragment shader (Shadertoy or plain) to PNG, a sequence, GIF or APNG")
+    p.add_argument("shader", help="fragment shader: Shadertoy's mainImage, or a plain shader with main()")
+    p.add_argument("-o", "--output", required=True,
+                   help="OUT.png; with --frames: OUT_%%04d.png (a sequence), OUT.gif or OUT.png (animated)")
+    p.add_argument("--size", type=_size, default=(512, 512), help="WxH (default 512x512)")
+    p.add_argument("--time", type=float, default=0.0, help="iTime / u_time of the (first) frame, seconds")
+    p.add_argument("--frames", type=int, default=1, help="number of frames")
+    p.add_argument("--fps", type=float, default=30.0, help="frames per second of a sequence (default 30)")
+    p.add_argument("--mouse", default="0,0,0,0", help="iMouse as x,y[,z,w] in pixels")
+    p.add_argument("--uniform", action="append", default=[], metavar="NAME=VALUE", help="any other uniform (repeatable)")
+    for k in range(4):
+        p.add_argument(f"--channel{k}", metavar="IMAGE|CUBEDIR|A..D", help=f"what iChannel{k} / u_tex{k} samples")
+    for name in "abcd":
+        p.add_argument(f"--buffer-{name}", metavar="SHADER", help=f"buffer {name.upper()}, rendered to a float texture first")
+    p.add_argument("--watch", action="store_true", help="render again whenever the shader or an included file changes")
+    p.add_argument("--gl", choices=("auto", "egl", "osmesa"))
 
     i = sub.add_parser("info", help="print the OpenGL context, driver and limits")
     i.add_argument("--gl", choices=("auto", "egl", "osmesa"))
@@ -232,7 +249,96 @@ def _diff(args) -> int:
     return 0 if result.passed else 1
 
 
-COMMANDS = {"render": _render, "compare": _compare, "diff": _diff, "info": _info}
+def _play_once(args) -> None:
+    from tqdm import tqdm
+
+    from .frame import write_png
+    from .playground import Playground, parse_uniform, write_animation
+
+    if args.frames < 1 or args.fps <= 0:
+        raise GlpipeError(f"--frames {args.frames} --fps {args.fps}: expected at least one frame and a positive rate")
+    try:
+        mouse = tuple(float(v) for v in args.mouse.split(","))
+        mouse = (mouse + (0.0, 0.0, 0.0, 0.0))[:4] if 2 <= len(mouse) <= 4 else None
+    except ValueError:
+        mouse = None
+    if mouse is None:
+        raise GlpipeError(f"--mouse {args.mouse!r}: expected x,y[,z,w]")
+    buffers = {name.upper(): getattr(args, f"buffer_{name}") for name in "abcd" if getattr(args, f"buffer_{name}")}
+    pg = Playground(args.shader, size=args.size, channels=[getattr(args, f"channel{k}") for k in range(4)],
+                    buffers=buffers, gl=args.gl)
+    for text in args.uniform:
+        name, value = parse_uniform(text)
+        pg.uniforms[name] = value
+    out = args.output
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    if args.frames == 1 and "%" not in out:
+        write_png(out, pg.render(time=args.time, fps=args.fps, mouse=mouse))
+        return
+    frames = tqdm(pg.frames(args.frames, args.fps, start=args.time, mouse=mouse), total=args.frames, desc="play",
+                  unit="frame", disable=None, leave=False, file=sys.stderr)
+    if "%" in out:
+        for k, image in enumerate(frames):
+            try:
+                name = out % k
+            except (TypeError, ValueError):
+                raise GlpipeError(f"-o {out!r}: expected one printf field for the frame number, e.g. out_%04d.png") from None
+            write_png(name, image)
+    elif Path(out).suffix.lower() in (".gif", ".png", ".apng"):
+        write_animation(out, list(frames), args.fps)
+    else:
+        raise GlpipeError(f"-o {out!r}: expected .png, .gif, .apng or a pattern like out_%04d.png")
+
+
+def _play(args) -> int:
+    if not args.watch:
+        _play_once(args)
+        return 0
+    return _watch(args)
+
+
+def _watch(args) -> int:
+    """Render, then render again on every change of the shader files; errors are printed, not fatal."""
+    import time
+
+    from .gpu.program import include_files
+
+    def watched():
+        paths = [args.shader] + [getattr(args, f"buffer_{n}") for n in "abcd" if getattr(args, f"buffer_{n}")]
+        files = []
+        for p in paths:
+            files += [f for f in include_files(p) if f not in files]
+        return files
+
+    def stamp(files):
+        out = {}
+        for f in files:
+            try:
+                out[f] = f.stat().st_mtime_ns
+            except OSError:
+                out[f] = None
+        return out
+
+    last = None
+    try:
+        while True:
+            files = watched()
+            now = stamp(files)
+            if now != last:
+                last = now
+                try:
+                    _play_once(args)
+                    print(f"glpipe: wrote {args.output}", flush=True)
+                except GlpipeError as exc:
+                    for line in str(exc).splitlines():
+                        print(f"glpipe: error: {line}", file=sys.stderr, flush=True)
+                print(f"glpipe: watching {len(files)} file(s); Ctrl-C to stop", file=sys.stderr, flush=True)
+            time.sleep(0.2)
+    except KeyboardInterrupt:
+        return 0
+
+
+COMMANDS = {"render": _render, "compare": _compare, "diff": _diff, "play": _play, "info": _info}
 
 
 def main(argv=None) -> int:

@@ -25,9 +25,9 @@ class Interpolants:
     values: np.ndarray
     inv_w: np.ndarray | None
 
-    def at(self, triangle: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """(k, c) float32 varyings at the centres of pixels (x, y) of ``triangle``."""
-        v = raster.evaluate_planes(self.values, triangle, x, y)
+    def at(self, triangle: np.ndarray, x: np.ndarray, y: np.ndarray, columns: slice = slice(None)) -> np.ndarray:
+        """(k, c) float32 varyings (or some ``columns`` of them) at the centres of pixels (x, y)."""
+        v = raster.evaluate_planes(self.values[:, :, columns], triangle, x, y)
         if self.inv_w is None:
             return v
         return v / raster.evaluate_planes(self.inv_w, triangle, x, y)

@@ -93,9 +93,9 @@ def shade(rec: DrawRecord, tri: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.
         # the derivatives over the 2x2 quad, from its first pixel and its neighbours in x and y,
         # evaluated on this triangle's planes as the GPU's helper invocations are
         x0, y0 = x & ~1, y & ~1
-        columns = rec.layout["v_uv"]
-        base = rec.smooth.at(tri, x0, y0)[:, columns]
-        derivatives = (rec.smooth.at(tri, x0 + 1, y0)[:, columns] - base, rec.smooth.at(tri, x0, y0 + 1)[:, columns] - base)
+        uv = rec.layout["v_uv"]
+        base = rec.smooth.at(tri, x0, y0, uv)
+        derivatives = (rec.smooth.at(tri, x0 + 1, y0, uv) - base, rec.smooth.at(tri, x0, y0 + 1, uv) - base)
     return mesh_fragment_shader(rec.shading, smooth, flat, rec.uniforms, derivatives)
 
 

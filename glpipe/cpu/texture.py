@@ -45,31 +45,31 @@ def wrap_index(i: np.ndarray, size: int, mode: str) -> np.ndarray:
     return np.where(m < size, m, 2 * size - 1 - m)
 
 
-def texel_fetch(level: np.ndarray, i: np.ndarray, j: np.ndarray, wrap: str) -> np.ndarray:
-    """(k, 4) float32 in [0, 1]: texels (i, j) of a (h, w, 4) uint8 level after wrapping."""
-    h, w = level.shape[:2]
-    return level[wrap_index(j, h, wrap), wrap_index(i, w, wrap)].astype(F32) / F32(255.0)
+def texel_fetch(texture: Texture, k: int, i: np.ndarray, j: np.ndarray, wrap: str) -> np.ndarray:
+    """(n, 4) float32 in [0, 1]: texels (i, j) of level k after wrapping."""
+    h, w = texture.levels[k].shape[:2]
+    return texture.float_levels[k][wrap_index(j, h, wrap) * w + wrap_index(i, w, wrap)]
 
 
-def nearest(level: np.ndarray, st: np.ndarray, wrap: str) -> np.ndarray:
-    """GL_NEAREST: the texel containing (s, t): i = floor(s w), j = floor(t h)."""
-    h, w = level.shape[:2]
+def nearest(texture: Texture, k: int, st: np.ndarray, wrap: str) -> np.ndarray:
+    """GL_NEAREST on level k: the texel containing (s, t): i = floor(s w), j = floor(t h)."""
+    h, w = texture.levels[k].shape[:2]
     i = np.floor(st[:, 0] * F32(w)).astype(np.int64)
     j = np.floor(st[:, 1] * F32(h)).astype(np.int64)
-    return texel_fetch(level, i, j, wrap)
+    return texel_fetch(texture, k, i, j, wrap)
 
 
-def bilinear(level: np.ndarray, st: np.ndarray, wrap: str) -> np.ndarray:
-    """GL_LINEAR: the four texels around (s, t), weighted by the distances to their centres."""
-    h, w = level.shape[:2]
+def bilinear(texture: Texture, k: int, st: np.ndarray, wrap: str) -> np.ndarray:
+    """GL_LINEAR on level k: the four texels around (s, t), weighted by the distances to their centres."""
+    h, w = texture.levels[k].shape[:2]
     u = st[:, 0] * F32(w) - F32(0.5)
     v = st[:, 1] * F32(h) - F32(0.5)
     i0 = np.floor(u).astype(np.int64)
     j0 = np.floor(v).astype(np.int64)
     a = (u - i0).astype(F32)[:, None]
     b = (v - j0).astype(F32)[:, None]
-    t00, t10 = texel_fetch(level, i0, j0, wrap), texel_fetch(level, i0 + 1, j0, wrap)
-    t01, t11 = texel_fetch(level, i0, j0 + 1, wrap), texel_fetch(level, i0 + 1, j0 + 1, wrap)
+    t00, t10 = texel_fetch(texture, k, i0, j0, wrap), texel_fetch(texture, k, i0 + 1, j0, wrap)
+    t01, t11 = texel_fetch(texture, k, i0, j0 + 1, wrap), texel_fetch(texture, k, i0 + 1, j0 + 1, wrap)
     return (1 - a) * (1 - b) * t00 + a * (1 - b) * t10 + (1 - a) * b * t01 + a * b * t11
 
 
@@ -88,12 +88,13 @@ def level_of_detail(texture: Texture, dst_dx: np.ndarray, dst_dy: np.ndarray) ->
 
 def sample(sampler: Sampler, st: np.ndarray, lod: np.ndarray | None = None) -> np.ndarray:
     """GLSL texture(): (k, 4) float32 RGBA at (k, 2) coordinates; ``lod`` is lambda for mipmaps."""
-    levels = sampler.texture.levels
+    texture = sampler.texture
+    levels = texture.levels
     st = st.astype(F32)
     if sampler.filter == "nearest":
-        return nearest(levels[0], st, sampler.wrap)
+        return nearest(texture, 0, st, sampler.wrap)
     if sampler.filter == "linear" or lod is None:
-        return bilinear(levels[0], st, sampler.wrap)
+        return bilinear(texture, 0, st, sampler.wrap)
     # GL_LINEAR_MIPMAP_LINEAR: magnification (lambda <= 0) samples level 0; minification blends
     # the two levels around lambda (spec 8.14.3)
     top = len(levels) - 1
@@ -104,7 +105,7 @@ def sample(sampler: Sampler, st: np.ndarray, lod: np.ndarray | None = None) -> n
     out = np.empty((len(st), 4), dtype=F32)
     for k in np.unique(d0):
         sel = d0 == k
-        lower = bilinear(levels[k], st[sel], sampler.wrap)
-        upper = bilinear(levels[min(k + 1, top)], st[sel], sampler.wrap)
+        lower = bilinear(texture, k, st[sel], sampler.wrap)
+        upper = bilinear(texture, min(k + 1, top), st[sel], sampler.wrap)
         out[sel] = lower + frac[sel] * (upper - lower)
     return out

@@ -62,11 +62,15 @@ class ShaderSource:
         return out
 
 
-def preprocess(path, defines: dict | None = None, search_dirs=()) -> ShaderSource:
-    """Resolve includes in the GLSL file ``path``; ``defines`` go right after ``#version``.
+def preprocess(path, defines: dict | None = None, search_dirs=(), prelude: str = "", epilogue: str = "",
+               default_version: str | None = None) -> ShaderSource:
+    """Resolve includes in the GLSL file ``path``; ``defines`` and ``prelude`` go right after ``#version``.
 
     Includes are looked up beside the including file, then in ``search_dirs``, then in glpipe's
     shaders/. An include cycle or a missing file raises ShaderError naming the file and line.
+    A file without ``#version`` gets ``default_version`` (an error when None). ``prelude`` and
+    ``epilogue`` are glpipe's own code around the user's (a wrapper); they carry source numbers
+    of their own, so the user's lines keep their numbers in every message.
     """
     path = Path(path)
     files: list[Path] = []
@@ -78,6 +82,13 @@ def preprocess(path, defines: dict | None = None, search_dirs=()) -> ShaderSourc
             files.append(p)
         return files.index(p)
 
+    def header(version_line: str) -> None:
+        out.append(version_line)
+        out.extend(f"#define {k} {v}" for k, v in defines.items())
+        if prelude:
+            out.append(f"#line 1 {index_of(Path('<glpipe prelude>'))}")
+            out.extend(prelude.splitlines())
+
     def emit(p: Path, stack: tuple[Path, ...], where: str) -> None:
         try:
             text = p.read_text(encoding="utf-8")
@@ -85,14 +96,18 @@ def preprocess(path, defines: dict | None = None, search_dirs=()) -> ShaderSourc
             raise ShaderError([f"{where}: cannot read shader {display_path(p)}: {exc.strerror or exc}"]) from None
         src = index_of(p)
         lines = text.splitlines()
-        if stack:
+        if not stack and not any(_VERSION.match(line) for line in lines):
+            if default_version is None:
+                raise ShaderError([f"{display_path(p)}:1: the main shader file must start with #version"])
+            header(default_version)
+            out.append(f"#line 1 {src}")
+        elif stack:
             out.append(f"#line 1 {src}")
         for number, line in enumerate(lines, 1):
             if _VERSION.match(line):
                 if stack:
                     raise ShaderError([f"{display_path(p)}:{number}: #version is only allowed in the main file"])
-                out.append(line)
-                out.extend(f"#define {k} {v}" for k, v in defines.items())
+                header(line)
                 out.append(f"#line {number + 1} {src}")
                 continue
             m = _INCLUDE.match(line)
@@ -110,9 +125,33 @@ def preprocess(path, defines: dict | None = None, search_dirs=()) -> ShaderSourc
             out.append(f"#line {number + 1} {src}")
 
     emit(path.resolve(), (), display_path(path))
-    if not out or not any(_VERSION.match(line) for line in out[:1] + out[:50]):
-        raise ShaderError([f"{display_path(path)}:1: the main shader file must start with #version"])
+    if epilogue:
+        out.append(f"#line 1 {index_of(Path('<glpipe epilogue>'))}")
+        out.extend(epilogue.splitlines())
     return ShaderSource("\n".join(out) + "\n", tuple(files))
+
+
+def include_files(path, search_dirs=()) -> list[Path]:
+    """The GLSL file ``path`` and every file it includes, recursively (for watching them)."""
+    found: list[Path] = []
+
+    def walk(p: Path) -> None:
+        p = p.resolve()
+        if p in found:
+            return
+        found.append(p)
+        try:
+            lines = p.read_text(encoding="utf-8").splitlines()
+        except OSError:
+            return
+        for line in lines:
+            m = _INCLUDE.match(line)
+            target = _find_include(m.group(1), p.parent, search_dirs) if m else None
+            if target is not None:
+                walk(target)
+
+    walk(Path(path))
+    return found
 
 
 def _find_include(name: str, here: Path, search_dirs) -> Path | None:
@@ -125,12 +164,14 @@ def _find_include(name: str, here: Path, search_dirs) -> Path | None:
 
 def build_program(ctx, vertex_path, fragment_path, defines: dict | None = None, search_dirs=()):
     """A moderngl Program from two GLSL files; compile/link errors raise ShaderError with user lines."""
+    return compile_program(ctx, {"vertex_shader": preprocess(vertex_path, defines, search_dirs),
+                                 "fragment_shader": preprocess(fragment_path, defines, search_dirs)})
+
+
+def compile_program(ctx, sources: dict):
+    """A moderngl Program from preprocessed sources (stage name -> ShaderSource)."""
     import moderngl
 
-    sources = {
-        "vertex_shader": preprocess(vertex_path, defines, search_dirs),
-        "fragment_shader": preprocess(fragment_path, defines, search_dirs),
-    }
     try:
         return ctx.program(**{stage: src.text for stage, src in sources.items()})
     except moderngl.Error as exc:
