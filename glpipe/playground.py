@@ -104,7 +104,8 @@ class Pass:
             return False
         uniform = self.program[name]
         if isinstance(value, np.ndarray) and value.ndim == 2:
-            uniform.write(np.ascontiguousarray(value, dtype="f4").tobytes())
+            # the compiler may keep only the leading elements of an array that are used
+            uniform.write(np.ascontiguousarray(value[: uniform.array_length], dtype="f4").tobytes())
         elif uniform.fmt.endswith("i") and not isinstance(value, (tuple, list)):
             uniform.value = int(value)
         else:
