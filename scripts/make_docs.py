@@ -29,11 +29,36 @@ def mosaic(names, size, path, columns):
     write_png(path, np.asarray(sheet))
 
 
+def playground_sheet(path):
+    """The playground examples, run at their default sizes, on one sheet (middle frame of each GIF)."""
+    out = Path("out/playground")
+    for script in ("implicit_curve", "shading_modes", "cubemap_reflection", "parametric_curve", "raymarch_phong", "solid_texture"):
+        subprocess.run([sys.executable, f"examples/playground/{script}.py", "--out", str(out)], check=True)
+    tiles = []
+    for name in ("implicit_curve.png", "parametric_curve.gif", "raymarch_phong.gif", "solid_texture.gif",
+                 "cubemap_reflection.png", "shading_modes.png"):
+        image = Image.open(out / name)
+        if getattr(image, "n_frames", 1) > 1:
+            image.seek(image.n_frames // 2)
+        image = image.convert("RGB")
+        image.thumbnail((720, 200))
+        tiles.append(image)
+    width = max(sum(t.width for t in tiles[:5]) + 24, tiles[5].width + 8)
+    sheet = Image.new("RGB", (width, 200 * 2 + 12), (24, 26, 30))
+    x = 4
+    for t in tiles[:5]:
+        sheet.paste(t, (x, 4))
+        x += t.width + 4
+    sheet.paste(tiles[5], (4, 208))
+    write_png(path, np.asarray(sheet))
+
+
 def main():
     DOCS.mkdir(exist_ok=True)
     glpipe.render(glpipe.load_scene("scenes/showcase.toml")).save(DOCS / "showcase.png")
     mosaic(["texture_perspective", "texture_affine", "checker_repeat", "bump_sphere", "transparency",
             "textured_mesh"], (256, 192), DOCS / "textures.png", columns=3)
+    playground_sheet(DOCS / "playground.png")
     glpipe_cli = [sys.executable, "-m", "glpipe"]
     subprocess.run([*glpipe_cli, "compare", "scenes/showcase.toml", "--size", "384x216", "-o", str(DOCS / "compare_showcase.png")])
     subprocess.run([*glpipe_cli, "compare", *sorted(map(str, Path("scenes").glob("*.toml"))), "--report", "out/report"])

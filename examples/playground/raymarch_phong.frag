@@ -10,7 +10,7 @@ vec3 normal_at(vec3 p) {
 void mainImage(out vec4 fragColor, in vec2 fragCoord) {
     vec2 uv = (fragCoord - 0.5 * iResolution.xy) / iResolution.y;
     vec3 eye = vec3(0.0, 0.0, 3.0);
-    vec3 dir = normalize(vec3(uv, -2.4));
+    vec3 dir = normalize(vec3(uv, -1.0));
     float t = 0.0;
     bool hit = false;
     for (int i = 0; i < 64; ++i) {
