@@ -47,11 +47,12 @@ VERT = """#version 330 core
 uniform mat4 mvp; in vec3 p; in vec3 n; out vec3 wp; out vec3 wn;
 void main() { gl_Position = mvp * vec4(p, 1.0); wp = p; wn = n; }"""
 FRAG = """#version 330 core
-uniform vec3 L; uniform vec3 eye; uniform float shininess; in vec3 wp; in vec3 wn; out vec4 c;
+uniform vec3 L; uniform vec3 eye; uniform float shininess; uniform vec3 ambient; uniform vec3 kd; uniform vec3 ks;
+in vec3 wp; in vec3 wn; out vec4 c;
 void main() {
   vec3 N = normalize(wn); vec3 V = normalize(eye - wp); float d = max(dot(N, L), 0.0);
   float s = d > 0.0 ? pow(max(dot(reflect(-L, N), V), 0.0), shininess) : 0.0;
-  c = vec4(clamp(vec3(0.16, 0.04, 0.04) + vec3(0.8, 0.2, 0.2) * d + vec3(0.5) * s, 0.0, 1.0), 1.0);
+  c = vec4(clamp(ambient + kd * d + ks * s, 0.0, 1.0), 1.0);
 }"""
 
 
@@ -72,7 +73,11 @@ class MinimalLoop:
         self.mvp = (proj @ view).astype("f4")
         self.prog["L"].value = tuple(np.array([1.0, 1.0, 2.0]) / np.sqrt(6.0))
         self.prog["eye"].value = (0.0, 0.0, 3.0)
-        self.prog["shininess"].value = 32.0  # material data, as in any renderer of scene files
+        # the material comes from the scene file, so it is uniforms here too, as in any such renderer
+        self.prog["shininess"].value = 32.0
+        self.prog["ambient"].value = (0.16, 0.04, 0.04)
+        self.prog["kd"].value = (0.8, 0.2, 0.2)
+        self.prog["ks"].value = (0.5, 0.5, 0.5)
 
     def frame(self):
         import moderngl

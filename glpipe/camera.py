@@ -90,3 +90,14 @@ def object_matrices(obj, view: np.ndarray, projection: np.ndarray):
     model = model_matrix(obj.translate, obj.rotate, obj.scale)
     mvp = projection @ view @ model
     return model.astype(np.float32), mvp.astype(np.float32), normal_matrix(model).astype(np.float32)
+
+
+def sky_matrix(camera, size) -> np.ndarray:
+    """(4, 4) float32 inverse of projection @ view-without-translation: NDC to world directions.
+
+    ``M @ (x_ndc, y_ndc, 1, 1)`` is a point whose xyz / w is the view ray through that pixel.
+    """
+    view, projection = camera_matrices(camera, size)
+    rotation = view.copy()
+    rotation[:3, 3] = 0.0
+    return np.linalg.inv(projection @ rotation).astype(np.float32)

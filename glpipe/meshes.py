@@ -45,6 +45,14 @@ class Mesh:
         return self.positions.astype(np.float64)[self.faces].mean(axis=1).astype(np.float32)
 
     @functools.cached_property
+    def box(self) -> tuple[np.ndarray, np.ndarray]:
+        """((3,), (3,)) float32 minimum corner and size of the object-space bounding box (sizes of
+        zero replaced by one, so the box always maps onto [0, 1]^3)."""
+        low = self.positions.min(axis=0).astype(np.float32)
+        size = (self.positions.max(axis=0) - low).astype(np.float32)
+        return low, np.where(size > 0, size, np.float32(1.0)).astype(np.float32)
+
+    @functools.cached_property
     def tangents(self) -> np.ndarray:
         """(n, 4) float32 unit tangents along +u, orthogonal to the normals; w = +-1 is the
         handedness, so the bitangent (along +v) is ``w * cross(N, T)``."""

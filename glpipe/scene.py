@@ -24,6 +24,7 @@ SPECULAR_MODELS = ("phong", "blinn")
 PROJECTIONS = ("perspective", "orthographic")
 TEXTURE_FILTERS = ("nearest", "linear", "mipmap")
 TEXTURE_WRAPS = ("repeat", "clamp", "mirror")
+SOLID_TEXTURES = ("checker3d", "wood", "marble", "noise")  # their SOLID_* numbers are 1, 2, 3, 4
 MESH_FILE_SUFFIXES = (".obj", ".ply", ".stl", ".gltf", ".glb", ".off")
 
 
@@ -82,10 +83,26 @@ class Material:
     bump_map: str | Path | None = None
     bump_scale: float = 1.0
     opacity: float = 1.0
+    # environment mapping: the mirror direction's colour mixed in by reflectivity
+    reflectivity: float = 0.0
+    environment: str | None = None     # "scene": a dynamic cube map seen from the object's centre
+    cubemap_size: int = 128
+    # solid (3D) textures, in object space
+    solid_texture: str | None = None
+    solid_scale: float = 4.0
+    volume: Path | None = None
 
     @property
     def transparent(self) -> bool:
         return self.opacity < 1.0
+
+
+@dataclass(frozen=True)
+class Environment:
+    """[environment]: a cube map (built-in name or absolute path) and whether it is the background."""
+
+    cubemap: str | Path | None = None
+    background: bool = True
 
 
 @dataclass(frozen=True)
@@ -121,6 +138,7 @@ class Scene:
     path: Path | None = None
     # [compare] overrides of glpipe.tolerances.DEFAULT, as (key, value) pairs
     compare: tuple[tuple[str, Any], ...] = ()
+    environment: Environment = field(default_factory=Environment)
 
     @property
     def size(self) -> tuple[int, int]:
@@ -185,15 +203,35 @@ def parse_scene(text: str, path: Path | str = "<scene>") -> Scene:
     ctx = _Context(path, _key_lines(text))
     root = _Table(ctx, data, "")
     render = _read_render(root.table("render"))
+    environment = _read_environment(root.table("environment"))
     camera = _read_camera(root.table("camera"))
     lighting = _read_lighting(root.table("lighting"))
     light_tables = root.array_of_tables("lights")
     # no [[lights]] at all gets one default light; an explicit `lights = []` means none
     lights = tuple(_read_light(t) for t in light_tables) if "lights" in data else DEFAULT_LIGHTS
-    objects = tuple(_read_object(t, render) for t in root.array_of_tables("objects"))
+    objects = tuple(_read_object(t, render, environment) for t in root.array_of_tables("objects"))
     compare = _read_compare(root.table("compare"))
     root.finish()
-    return Scene(render, camera, lighting, lights, objects, path, compare)
+    return Scene(render, camera, lighting, lights, objects, path, compare, environment)
+
+
+def _read_environment(t: "_Table") -> Environment:
+    from .environment import BUILTIN_CUBEMAPS, cubemap_source, load_cubemap
+
+    value = t.string("cubemap", None)
+    source = None
+    if value is not None:
+        source = cubemap_source(value, t.ctx.path.parent)
+        if not isinstance(source, str) and not source.exists():
+            t.fail("cubemap", f"a folder of six faces, a cross-layout image or a built-in ({', '.join(BUILTIN_CUBEMAPS)})",
+                   f"{value} (not found at {source})")
+        try:
+            load_cubemap(source)
+        except SceneError as exc:
+            raise SceneError(f"{t.ctx.where(t._path('cubemap'))}: {t._path('cubemap')}: {exc}") from None
+    env = Environment(source, t.boolean("background", True))
+    t.finish()
+    return env
 
 
 def _read_compare(t: "_Table") -> tuple:
@@ -273,7 +311,7 @@ def _read_light(t: "_Table") -> Light:
     return light
 
 
-def _read_material(t: "_Table", shading: str) -> Material:
+def _read_material(t: "_Table", shading: str, environment: "Environment") -> Material:
     d = Material()
     diffuse = t.vec("diffuse", 3, d.diffuse)
     m = Material(
@@ -290,12 +328,42 @@ def _read_material(t: "_Table", shading: str) -> Material:
         bump_map=_texture(t, "bump_map"),
         bump_scale=t.number("bump_scale", d.bump_scale),
         opacity=t.number("opacity", d.opacity, low=0.0, high=1.0),
+        reflectivity=t.number("reflectivity", d.reflectivity, low=0.0, high=1.0),
+        environment=t.choice("environment", ("scene",), None),
+        cubemap_size=t.integer("cubemap_size", d.cubemap_size, low=4, high=2048),
+        solid_texture=t.choice("solid_texture", SOLID_TEXTURES, None),
+        solid_scale=t.number("solid_scale", d.solid_scale, low=0.0, open_interval=True),
+        volume=_volume(t),
     )
     if m.bump_map is not None and shading != "phong":
         t.fail("bump_map", 'shading = "phong" (a bump map perturbs the normal at every fragment)',
                f'shading "{shading}" (object or render shading)')
+    if m.reflectivity > 0 and shading != "phong":
+        t.fail("reflectivity", 'shading = "phong" (the mirror direction is taken at every fragment)',
+               f'shading "{shading}" (object or render shading)')
+    if m.reflectivity > 0 and m.environment is None and environment.cubemap is None:
+        t.fail("reflectivity", 'something to reflect: [environment] cubemap = ... or environment = "scene"',
+               f"reflectivity {m.reflectivity:g} with neither (key)")
     t.finish()
     return m
+
+
+def _volume(t: "_Table"):
+    from .environment import load_volume
+
+    value = t.string("volume", None)
+    if value is None:
+        return None
+    path = (t.ctx.path.parent / value).resolve()
+    if path.suffix.lower() != ".npy":
+        t.fail("volume", "a .npy file holding a (D, H, W) or (D, H, W, C) array", value)
+    if not path.is_file():
+        t.fail("volume", "an existing .npy file (relative to the scene file)", f"{value} (not found at {path})")
+    try:
+        load_volume(path)
+    except SceneError as exc:
+        raise SceneError(f"{t.ctx.where(t._path('volume'))}: {t._path('volume')}: {exc}") from None
+    return path
 
 
 def _texture(t: "_Table", key: str):
@@ -317,7 +385,7 @@ def _texture(t: "_Table", key: str):
     return source
 
 
-def _read_object(t: "_Table", render: RenderSettings) -> SceneObject:
+def _read_object(t: "_Table", render: RenderSettings, environment: "Environment") -> SceneObject:
     from .meshes import PRIMITIVES, validate_params
 
     d = SceneObject()
@@ -349,7 +417,7 @@ def _read_object(t: "_Table", render: RenderSettings) -> SceneObject:
         rotate=t.vec("rotate", 3, d.rotate),
         scale=scale,
         shading=shading,
-        material=_read_material(t.table("material"), shading or render.shading),
+        material=_read_material(t.table("material"), shading or render.shading, environment),
     )
     t.finish()
     return obj

@@ -80,6 +80,25 @@ def write_png(path, image):
     print(f"wrote {path}")
 
 
+def cloud(size=32, seed=5):
+    """A (D, H, W, 4) uint8 volume: soft coloured blobs in a clear box, for the 3D-texture scene."""
+    rng = np.random.default_rng(seed)
+    z, y, x = np.mgrid[0:size, 0:size, 0:size] / (size - 1)
+    density = np.zeros((size, size, size))
+    color = np.zeros((size, size, size, 3))
+    for _ in range(7):
+        centre = rng.uniform(0.2, 0.8, 3)
+        radius = rng.uniform(0.12, 0.28)
+        hue = rng.uniform(0.2, 1.0, 3)
+        blob = np.exp(-(((x - centre[0]) ** 2 + (y - centre[1]) ** 2 + (z - centre[2]) ** 2) / radius ** 2))
+        density += blob
+        color += blob[..., None] * hue
+    color /= np.maximum(density, 1e-6)[..., None]
+    shade = np.clip(density, 0, 1)[..., None]
+    rgb = color * shade + (1 - shade) * np.array([0.9, 0.92, 0.95])
+    return np.concatenate([np.rint(rgb * 255), np.full(rgb.shape[:3] + (1,), 255)], axis=3).astype(np.uint8)
+
+
 if __name__ == "__main__":
     write_obj("scenes/assets/trefoil.obj", *trefoil())
     print("wrote scenes/assets/trefoil.obj")
@@ -87,3 +106,5 @@ if __name__ == "__main__":
     write_png("scenes/assets/bricks.png", color)
     write_png("scenes/assets/bricks_height.png", height)
     write_png("scenes/assets/bricks_specular.png", shine)
+    np.save("scenes/assets/cloud.npy", cloud())
+    print("wrote scenes/assets/cloud.npy")

@@ -2,6 +2,7 @@
 // Mesh fragment stage (numpy twin: glpipe/cpu/programs.py): Phong lights every fragment,
 // flat and Gouraud pass their colours on; textures scale the two parts of the result.
 #include "lighting.glsl"
+#include "solid.glsl"
 #define VARYING in
 #include "mesh_varyings.glsl"
 
@@ -11,6 +12,12 @@ uniform sampler2D u_bump_map;      // heights in its red channel
 uniform vec2 u_bump_texel;         // 1 / the bump map's size: the step of the height differences
 uniform float u_bump_scale;
 uniform float u_opacity;           // below 1: blended over what is behind; the texture's alpha scales it
+uniform float u_solid_scale;       // object units to solid-texture units
+uniform sampler3D u_volume;        // a discrete 3D texture over the object's bounding box
+uniform vec3 u_volume_min;         // the box, in object space
+uniform vec3 u_volume_size;
+uniform samplerCube u_environment; // what a reflective surface mirrors
+uniform float u_reflectivity;
 
 out vec4 frag_color;
 
@@ -44,8 +51,20 @@ void main() {
 #if HAS_TEXTURE
     albedo = texture(u_texture, v_uv);
 #endif
+#if SOLID
+    albedo.rgb *= solid_color(v_object_position * u_solid_scale);
+#endif
+#if HAS_VOLUME
+    albedo *= texture(u_volume, (v_object_position - u_volume_min) / u_volume_size);
+#endif
 #if HAS_SPECULAR_MAP
     specular *= texture(u_specular_map, v_uv).rgb;
 #endif
-    frag_color = vec4(clamp(diffuse * albedo.rgb + specular, 0.0, 1.0), u_opacity * albedo.a);
+    vec3 color = clamp(diffuse * albedo.rgb + specular, 0.0, 1.0);
+#if HAS_REFLECTION
+    // the environment seen in the mirror direction R = reflect(-V, N), mixed in by reflectivity
+    vec3 R = reflect(normalize(v_world_position - u_eye), N);
+    color = color + u_reflectivity * (texture(u_environment, R).rgb - color);
+#endif
+    frag_color = vec4(color, u_opacity * albedo.a);
 }

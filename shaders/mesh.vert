@@ -1,7 +1,7 @@
 #version 330 core
 // Mesh vertex stage (numpy twin: glpipe/cpu/programs.py). The loader defines one of
-// SHADING_FLAT, SHADING_GOURAUD, SHADING_PHONG, and HAS_TEXTURE, HAS_SPECULAR_MAP, HAS_BUMP,
-// PERSPECTIVE_CORRECT as 0 or 1.
+// SHADING_FLAT, SHADING_GOURAUD, SHADING_PHONG; HAS_TEXTURE, HAS_SPECULAR_MAP, HAS_BUMP,
+// HAS_VOLUME, HAS_REFLECTION, PERSPECTIVE_CORRECT as 0 or 1; SOLID as 0 or a SOLID_* value.
 #include "lighting.glsl"
 #define VARYING out
 #include "mesh_varyings.glsl"
@@ -24,6 +24,9 @@ void main() {
     gl_Position = u_mvp * vec4(a_position, 1.0);
 #if USES_UV
     v_uv = a_uv * u_uv_scale;
+#endif
+#if SOLID || HAS_VOLUME
+    v_object_position = a_position;
 #endif
 #if defined(SHADING_FLAT) || defined(SHADING_GOURAUD)
     vec3 diffuse, specular;

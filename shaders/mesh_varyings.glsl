@@ -12,6 +12,9 @@
 #if USES_UV
 INTERP VARYING vec2 v_uv;
 #endif
+#if SOLID || HAS_VOLUME
+INTERP VARYING vec3 v_object_position;  // solid and volume textures live in object space
+#endif
 
 #if defined(SHADING_FLAT)
 flat VARYING vec3 v_diffuse;        // ambient + diffuse terms, clamped, one per polygon

@@ -11,8 +11,12 @@ SCENE_FILES = sorted(SCENES.glob("*.toml"))
 
 
 def untextured(path) -> bool:
+    """No sampled texture: image maps, volumes, cube maps (procedural solid textures are computed)."""
     scene = glpipe.load_scene(path)
-    return not any(o.material.texture or o.material.specular_map or o.material.bump_map for o in scene.objects)
+    if scene.environment.cubemap is not None:
+        return False
+    return not any(o.material.texture or o.material.specular_map or o.material.bump_map or o.material.volume
+                   or o.material.reflectivity > 0 for o in scene.objects)
 
 
 # texture sampling may differ within the spec's latitude (LOD, filter weights): those scenes are

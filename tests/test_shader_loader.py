@@ -83,5 +83,5 @@ def test_shipped_shaders_include_lighting():
     from glpipe.gpu.program import shader_dir
 
     src = preprocess(shader_dir() / "mesh.frag", {"SHADING_PHONG": 1})
-    assert [p.name for p in src.files] == ["mesh.frag", "lighting.glsl", "mesh_varyings.glsl"]
+    assert [p.name for p in src.files] == ["mesh.frag", "lighting.glsl", "solid.glsl", "mesh_varyings.glsl"]
     assert "void illuminate(vec3 P, vec3 N, out vec3 diffuse, out vec3 specular)" in src.text

@@ -16,11 +16,12 @@ import numpy as np
 from .. import camera
 from ..frame import Frame
 from ..lighting import light_arrays, material_terms
+from ..environment import cubemap_from_frames, face_scenes, load_cubemap, load_volume
 from ..order import draw_order
 from ..textures import load_texture
 from . import assembly, clipping, interpolation, raster
 from .fragment_ops import VisibilityBuffer
-from .programs import MeshUniforms, mesh_fragment_shader, mesh_vertex_shader
+from .programs import MeshUniforms, mesh_fragment_shader, mesh_vertex_shader, sky_fragment_shader
 from .state import Framebuffer, GLState, RasterState, Viewport, depth_to_fixed, fixed_to_depth, float_to_unorm8
 from .texture import Sampler
 
@@ -149,6 +150,11 @@ def render_scene(scene) -> Frame:
                     raster=RasterState(cull_enabled=scene.render.cull != "none", cull_face=scene.render.cull,
                                        perspective_correct=scene.render.perspective_correct))
     framebuffer = Framebuffer.cleared(size, scene.render.background)
+    environment = None if scene.environment.cubemap is None else load_cubemap(scene.environment.cubemap)
+    if environment is not None and scene.environment.background:
+        # the environment behind the scene: every pixel, before any object (sky.frag)
+        sky = sky_fragment_shader(camera.sky_matrix(scene.camera, size), size, environment)
+        framebuffer.color.reshape(-1, 4)[:] = float_to_unorm8(sky)
     vis = VisibilityBuffer(size, int(framebuffer.depth.flat[0]))
     view, projection = camera.camera_matrices(scene.camera, size)
     lights = light_arrays(scene)
@@ -163,9 +169,19 @@ def render_scene(scene) -> Frame:
         shading = scene.shading_of(obj)
         model, mvp, normal = camera.object_matrices(obj, view, projection)
         m = obj.material
+        mesh = obj.load_mesh()
         uniforms = MeshUniforms(mvp, model, normal, eye, lights, material_terms(lights, m), m.shininess,
-                                np.asarray(m.uv_scale, dtype=np.float32), m.opacity, m.bump_scale, **_samplers(m))
-        attributes, faces = mesh_attributes(obj.load_mesh(), shading, tangents=m.bump_map is not None)
+                                np.asarray(m.uv_scale, dtype=np.float32), m.opacity, m.bump_scale, **_samplers(m),
+                                solid=m.solid_texture, solid_scale=m.solid_scale, reflectivity=m.reflectivity)
+        if m.volume is not None:
+            uniforms.volume = load_volume(m.volume)
+            uniforms.volume_min, uniforms.volume_size = mesh.box
+        if m.environment == "scene":
+            # the dynamic cube map: six views from the object's centre, by this same renderer
+            uniforms.environment = cubemap_from_frames([render_scene(face) for face in face_scenes(scene, index)])
+        else:
+            uniforms.environment = environment
+        attributes, faces = mesh_attributes(mesh, shading, tangents=m.bump_map is not None)
         if not m.transparent:
             record = draw(state, shading, attributes, faces, uniforms, first, opaque_test)
             opaque_records.append(record)

@@ -11,7 +11,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .shading import dot, illuminate, normalize
+from .cubemap import sample_cube, sample_volume
+from .shading import dot, illuminate, normalize, reflect
+from .solid import solid_color
 from .texture import Sampler, level_of_detail, sample
 
 F32 = np.float32
@@ -54,10 +56,21 @@ class MeshUniforms:
     texture: Sampler | None = None
     specular_map: Sampler | None = None
     bump_map: Sampler | None = None
+    solid: str | None = None              # a solid texture's name
+    solid_scale: float = 1.0
+    volume: object = None                 # a glpipe.environment.Volume
+    volume_min: np.ndarray | None = None  # (3,) its box in object space
+    volume_size: np.ndarray | None = None
+    environment: object = None            # a glpipe.environment.CubeMap to reflect
+    reflectivity: float = 0.0
 
     @property
     def uses_uv(self) -> bool:
         return any(s is not None for s in (self.texture, self.specular_map, self.bump_map))
+
+    @property
+    def uses_object_position(self) -> bool:
+        return self.solid is not None or self.volume is not None
 
 
 @dataclass
@@ -76,6 +89,8 @@ def mesh_vertex_shader(shading: str, attributes: dict, u: MeshUniforms) -> Verte
     smooth, flat = {}, {}
     if u.uses_uv:
         smooth["v_uv"] = attributes["a_uv"].astype(F32) * u.uv_scale
+    if u.uses_object_position:
+        smooth["v_object_position"] = attributes["a_position"].astype(F32)
     if shading in ("flat", "gouraud"):
         if shading == "flat":
             # one intensity per polygon: its face normal, evaluated at its centroid
@@ -127,10 +142,29 @@ def mesh_fragment_shader(shading: str, smooth: dict, flat: dict, u: MeshUniforms
     albedo = np.ones((len(diffuse), 4), dtype=F32)
     if u.texture is not None:
         albedo = sample(u.texture, smooth["v_uv"], _lod(u.texture, uv_derivatives))
+    if u.solid is not None:
+        albedo[:, :3] = albedo[:, :3] * solid_color(u.solid, smooth["v_object_position"] * F32(u.solid_scale))
+    if u.volume is not None:
+        albedo = albedo * sample_volume(u.volume, (smooth["v_object_position"] - u.volume_min) / u.volume_size)
     if u.specular_map is not None:
         specular = specular * sample(u.specular_map, smooth["v_uv"], _lod(u.specular_map, uv_derivatives))[:, :3]
     color = np.clip(diffuse * albedo[:, :3] + specular, F32(0), F32(1))
+    if u.environment is not None and u.reflectivity > 0:
+        # the environment seen in the mirror direction R = reflect(-V, N), mixed in by reflectivity
+        R = reflect(normalize(smooth["v_world_position"] - u.eye), N)
+        color = color + F32(u.reflectivity) * (sample_cube(u.environment, R)[:, :3] - color)
     return np.concatenate([color, (F32(u.opacity) * albedo[:, 3:4]).astype(F32)], axis=1)
+
+
+def sky_fragment_shader(inverse_view_projection: np.ndarray, size, environment) -> np.ndarray:
+    """sky.frag at every pixel centre: (H * W, 4) float32 in GL row order (row 0 at the bottom)."""
+    width, height = size
+    y, x = np.mgrid[0:height, 0:width]
+    frag_xy = np.stack([x.ravel() + 0.5, y.ravel() + 0.5], axis=1).astype(F32)
+    ndc = frag_xy / np.array([width, height], dtype=F32) * F32(2.0) - F32(1.0)
+    point = mat_vec(inverse_view_projection, np.concatenate([ndc, np.ones((len(ndc), 2), dtype=F32)], axis=1))
+    rgb = sample_cube(environment, point[:, :3] / point[:, 3:4])[:, :3]
+    return np.concatenate([rgb, np.ones((len(rgb), 1), dtype=F32)], axis=1)
 
 
 def _lod(sampler: Sampler, uv_derivatives):

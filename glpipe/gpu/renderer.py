@@ -14,6 +14,8 @@ from .. import camera
 from ..errors import ContextError
 from ..frame import Frame
 from ..lighting import light_arrays, material_terms
+from ..environment import cubemap_from_frames, face_scenes, load_cubemap, load_volume
+from ..scene import SOLID_TEXTURES
 from ..order import draw_order
 from ..textures import load_texture
 from .context import GLContext, gl_context
@@ -22,6 +24,9 @@ from .program import build_program, shader_dir
 SHADING_DEFINES = {"flat": "SHADING_FLAT", "gouraud": "SHADING_GOURAUD", "phong": "SHADING_PHONG"}
 PREPARED_SCENES = 16
 TEXTURE_UNITS = {"texture": 0, "specular_map": 1, "bump_map": 2}
+VOLUME_UNIT, ENVIRONMENT_UNIT = 3, 4
+SOLID_IDS = {name: k + 1 for k, name in enumerate(SOLID_TEXTURES)}  # the SOLID_* values of solid.glsl
+GL_TEXTURE_CUBE_MAP_SEAMLESS = 0x884F
 ATTRIBUTE_FORMATS = {"a_position": "3f", "a_normal": "3f", "a_centroid": "3f", "a_uv": "2f", "a_tangent": "4f"}
 GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T = 0x2802, 0x2803
 GL_WRAP = {"repeat": 0x2901, "clamp": 0x812F, "mirror": 0x8370}  # REPEAT, CLAMP_TO_EDGE, MIRRORED_REPEAT
@@ -40,13 +45,17 @@ class ProgramKey:
     specular_map: bool = False
     bump: bool = False
     perspective: bool = True
+    solid: int = 0
+    volume: bool = False
+    reflection: bool = False
 
     def defines(self) -> dict:
         return {SHADING_DEFINES[self.shading]: 1, "LIGHT_COUNT": self.light_count,
                 "POINT_LIGHT_MASK": self.point_mask, "ATTENUATION": self.attenuation,
                 "BLINN": "true" if self.blinn else "false", "HAS_TEXTURE": int(self.texture),
                 "HAS_SPECULAR_MAP": int(self.specular_map), "HAS_BUMP": int(self.bump),
-                "PERSPECTIVE_CORRECT": int(self.perspective)}
+                "PERSPECTIVE_CORRECT": int(self.perspective), "SOLID": self.solid,
+                "HAS_VOLUME": int(self.volume), "HAS_REFLECTION": int(self.reflection)}
 
 
 @dataclass
@@ -72,6 +81,12 @@ class GpuRenderer:
         self._samplers: dict = {}
         self._prepared: dict = {}
         self._written: dict[int, dict] = {}  # program id -> uniform name -> last bytes
+        self._volumes: dict = {}
+        self._cubemaps: dict = {}
+        self._sky = None
+        enable = context.function("glEnable", None, ("uint",))
+        if enable:
+            enable(GL_TEXTURE_CUBE_MAP_SEAMLESS)  # filtering across cube faces, as the reference does
 
     # --- cached GL objects ---------------------------------------------------------------------
     def program(self, key: ProgramKey):
@@ -124,6 +139,34 @@ class GpuRenderer:
             self._textures[source] = (tex, gl_tex)
         return self._textures[source][1]
 
+    def volume_texture(self, path):
+        """A 3D texture of a volume file, linear and clamped to the edge (the reference samples the same)."""
+        if path not in self._volumes:
+            volume = load_volume(path)
+            d, h, w = volume.data.shape[:3]
+            tex = self.ctx.texture3d((w, h, d), 4, volume.data.tobytes())
+            tex.filter = (0x2601, 0x2601)  # GL_LINEAR
+            tex.repeat_x = tex.repeat_y = tex.repeat_z = False
+            self._volumes[path] = tex
+        return self._volumes[path]
+
+    def cube_texture(self, cubemap, key=None):
+        """A cube-map texture of six faces, bilinear (seamless across faces: see __init__)."""
+        key = key if key is not None else cubemap
+        if key not in self._cubemaps:
+            size = cubemap.size
+            tex = self.ctx.texture_cube((size, size), 4, b"".join(np.ascontiguousarray(f).tobytes() for f in cubemap.faces))
+            tex.filter = (0x2601, 0x2601)  # GL_LINEAR
+            self._cubemaps[key] = tex
+        return self._cubemaps[key]
+
+    def sky_program(self):
+        if self._sky is None:
+            folder = shader_dir()
+            program = build_program(self.ctx, folder / "sky.vert", folder / "sky.frag")
+            self._sky = (program, self.ctx.vertex_array(program, []))
+        return self._sky
+
     def sampler(self, filter_mode: str, wrap: str):
         key = (filter_mode, wrap)
         if key not in self._samplers:
@@ -151,21 +194,25 @@ class GpuRenderer:
         return self._targets[size]
 
     # --- drawing -------------------------------------------------------------------------------
-    def prepare(self, scene) -> list[Draw]:
-        """The scene's draw list, built once per distinct scene value."""
-        draws = self._prepared.get(scene)
-        if draws is not None:
-            return draws
+    def prepare(self, scene) -> tuple:
+        """(sky draw or None, the objects' draws): built once per distinct scene value."""
+        prepared = self._prepared.get(scene)
+        if prepared is not None:
+            return prepared
         view, projection = camera.camera_matrices(scene.camera, scene.size)
         lights = light_arrays(scene)
         eye = np.asarray(scene.camera.eye, dtype="f4")
+        environment = None if scene.environment.cubemap is None else load_cubemap(scene.environment.cubemap)
         draws = []
         for index in draw_order(scene):
             obj = scene.objects[index]
             m = obj.material
+            mesh = obj.load_mesh()
+            reflects = m.reflectivity > 0 and (m.environment == "scene" or environment is not None)
             key = ProgramKey(scene.shading_of(obj), lights.count, lights.point_mask, lights.attenuation, lights.blinn,
                              m.texture is not None, m.specular_map is not None, m.bump_map is not None,
-                             scene.render.perspective_correct)
+                             scene.render.perspective_correct, SOLID_IDS.get(m.solid_texture, 0), m.volume is not None,
+                             reflects)
             program = self.program(key)
             model, mvp, normal = camera.object_matrices(obj, view, projection)
             terms = material_terms(lights, m)
@@ -175,6 +222,7 @@ class GpuRenderer:
                 "u_ambient_term": terms.ambient, "u_light_diffuse": terms.diffuse, "u_light_specular": terms.specular,
                 "u_shininess": np.float32(m.shininess), "u_uv_scale": np.asarray(m.uv_scale, "f4"),
                 "u_opacity": np.float32(m.opacity), "u_bump_scale": np.float32(m.bump_scale),
+                "u_solid_scale": np.float32(m.solid_scale), "u_reflectivity": np.float32(m.reflectivity),
             }
             textures = []
             for name, unit in TEXTURE_UNITS.items():
@@ -186,12 +234,32 @@ class GpuRenderer:
                 if name == "bump_map":
                     values["u_bump_texel"] = (1.0 / np.asarray(gl_tex.size, dtype="f4")).astype("f4")
                 textures.append((unit, gl_tex, self.sampler(m.texture_filter, m.texture_wrap)))
-            draws.append(Draw(program, self.vertex_array(obj.load_mesh(), key), _uniform_bytes(program, values),
+            if m.volume is not None:
+                values["u_volume"] = np.int32(VOLUME_UNIT)
+                values["u_volume_min"], values["u_volume_size"] = mesh.box
+                textures.append((VOLUME_UNIT, self.volume_texture(m.volume), None))
+            if reflects:
+                if m.environment == "scene":
+                    # the dynamic cube map: six views from the object's centre, by this same renderer
+                    faces = cubemap_from_frames([self.render(face) for face in face_scenes(scene, index)])
+                    cube = self.cube_texture(faces, key=("scene", scene, index))
+                else:
+                    cube = self.cube_texture(environment)
+                values["u_environment"] = np.int32(ENVIRONMENT_UNIT)
+                textures.append((ENVIRONMENT_UNIT, cube, None))
+            draws.append(Draw(program, self.vertex_array(mesh, key), _uniform_bytes(program, values),
                               textures, m.transparent))
+        sky = None
+        if environment is not None and scene.environment.background:
+            program, vao = self.sky_program()
+            sky = Draw(program, vao, _uniform_bytes(program, {
+                "u_inverse_view_projection": camera.sky_matrix(scene.camera, scene.size).T,
+                "u_viewport": np.asarray(scene.size, dtype="f4"), "u_environment": np.int32(ENVIRONMENT_UNIT)}),
+                [(ENVIRONMENT_UNIT, self.cube_texture(environment), None)], False)
         if len(self._prepared) >= PREPARED_SCENES:
             self._prepared.pop(next(iter(self._prepared)))
-        self._prepared[scene] = draws
-        return draws
+        self._prepared[scene] = (sky, draws)
+        return self._prepared[scene]
 
     def render(self, scene) -> Frame:
         """Draw every object of ``scene`` and read colour and depth back (top row first)."""
@@ -199,35 +267,32 @@ class GpuRenderer:
 
         size = tuple(scene.size)
         ctx = self.ctx
-        draws = self.prepare(scene)
+        sky, draws = self.prepare(scene)
         fbo = self.target(size)
         fbo.use()
         ctx.viewport = (0, 0, *size)
-        fbo.depth_mask = True
         fbo.clear(*scene.render.background, depth=1.0)
+        if sky is not None:
+            # the environment behind the scene: every pixel first, no depth test, no depth write
+            ctx.enable_only(0)
+            fbo.depth_mask = False
+            self._draw(sky, vertices=3)
+            fbo.depth_mask = True
         culling = scene.render.cull != "none"
         ctx.enable_only(moderngl.DEPTH_TEST | (moderngl.CULL_FACE if culling else 0))
         ctx.depth_func = "<"
         ctx.front_face = "ccw"
-        ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA)
         if culling:
             ctx.cull_face = scene.render.cull
         blending = False
         for draw in draws:
             if draw.transparent and not blending:
                 # transparent objects, back to front: blended, depth-tested, not writing depth
+                ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA)
                 ctx.enable(moderngl.BLEND)
                 fbo.depth_mask = False
                 blending = True
-            written = self._written.setdefault(id(draw.program), {})
-            for name, data in draw.uniforms.items():
-                if written.get(name) != data:
-                    draw.program[name].write(data)
-                    written[name] = data
-            for unit, gl_tex, sampler in draw.textures:
-                gl_tex.use(location=unit)
-                sampler.use(location=unit)
-            draw.vao.render(moderngl.TRIANGLES)
+            self._draw(draw)
         if blending:
             ctx.disable(moderngl.BLEND)
             fbo.depth_mask = True
@@ -237,6 +302,21 @@ class GpuRenderer:
                               dtype=np.float32).reshape(height, width)
         # GL's rows start at the bottom; a Frame's row 0 is the top of the picture
         return Frame(color[::-1], depth[::-1], "gpu")
+
+    def _draw(self, draw: Draw, vertices: int = -1) -> None:
+        """Changed uniforms, the textures, and the draw call."""
+        written = self._written.setdefault(id(draw.program), {})
+        for name, data in draw.uniforms.items():
+            if written.get(name) != data:
+                draw.program[name].write(data)
+                written[name] = data
+        for unit, gl_tex, sampler in draw.textures:
+            gl_tex.use(location=unit)
+            if sampler is not None:
+                sampler.use(location=unit)
+            else:
+                self.ctx.clear_samplers(unit, unit + 1)  # the texture's own filter and wrap apply
+        draw.vao.render(0x0004, vertices=vertices)  # GL_TRIANGLES
 
 
 def _uniform_bytes(program, values: dict) -> dict:

@@ -1,0 +1,102 @@
+"""Cube-map and 3D texture sampling as the GL spec writes them (sections 8.13 and 8.14).
+
+Cube maps: the direction's major axis picks the face and the face coordinates (table 8.19),
+then bilinear filtering, seamless across faces (GL_TEXTURE_CUBE_MAP_SEAMLESS): a filter
+footprint that leaves the face takes its texels from the neighbouring face, found by turning
+each texel centre back into a direction. 3D textures: trilinear filtering, clamped to the edge.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..environment import FACE_TABLE, CubeMap, Volume
+
+F32 = np.float32
+
+
+def select_face(r: np.ndarray):
+    """(n, 3) directions -> (face (n,), sc, tc, |ma|): the spec's major-axis table.
+
+    Ties between equal magnitudes (the cube's diagonals) are decided as llvmpipe decides them,
+    which the spec leaves to the implementation: z wins over y and x, then y over x.
+    """
+    a = np.abs(r)
+    z_major = (a[:, 2] >= a[:, 1]) & (a[:, 2] >= a[:, 0])
+    y_major = ~z_major & (a[:, 1] >= a[:, 0])
+    axis = np.where(z_major, 2, np.where(y_major, 1, 0))
+    rows = np.arange(len(r))
+    ma = r[rows, axis]
+    face = 2 * axis + (ma < 0)
+    sc = np.empty(len(r), dtype=r.dtype)
+    tc = np.empty(len(r), dtype=r.dtype)
+    for f, (_, _, (sa, ss), (ta, ts)) in enumerate(FACE_TABLE):
+        sel = face == f
+        sc[sel] = ss * r[sel, sa]
+        tc[sel] = ts * r[sel, ta]
+    return face, sc, tc, np.abs(ma)
+
+
+def _texel_direction(face: np.ndarray, i: np.ndarray, j: np.ndarray, size: int) -> np.ndarray:
+    """Directions through texel centres (i, j) of faces, also for i, j just outside the face."""
+    d = np.zeros((len(face), 3))
+    s = 2 * (i + 0.5) / size - 1
+    t = 2 * (j + 0.5) / size - 1
+    for f, (axis, sign, (sa, ss), (ta, ts)) in enumerate(FACE_TABLE):
+        sel = face == f
+        d[sel, axis] = sign
+        d[sel, sa] = ss * s[sel]
+        d[sel, ta] = ts * t[sel]
+    return d
+
+
+def _fetch(cube: CubeMap, face, i, j) -> np.ndarray:
+    size = cube.size
+    inside = (i >= 0) & (i < size) & (j >= 0) & (j < size)
+    if not inside.all():
+        # seamless: a texel beyond the edge is the neighbouring face's texel in that direction
+        out = ~inside
+        d = _texel_direction(face[out], i[out], j[out], size)
+        f2, sc, tc, ma = select_face(d)
+        face, i, j = face.copy(), i.copy(), j.copy()
+        face[out] = f2
+        i[out] = np.clip(np.floor((sc / ma + 1) / 2 * size), 0, size - 1).astype(np.int64)
+        j[out] = np.clip(np.floor((tc / ma + 1) / 2 * size), 0, size - 1).astype(np.int64)
+    return cube.float_faces[face, j, i]
+
+
+def sample_cube(cube: CubeMap, r: np.ndarray) -> np.ndarray:
+    """GLSL texture(samplerCube, r) with GL_LINEAR filtering: (n, 4) float32."""
+    r = r.astype(F32)
+    face, sc, tc, ma = select_face(r)
+    size = cube.size
+    s = (sc / ma + F32(1)) * F32(0.5)
+    t = (tc / ma + F32(1)) * F32(0.5)
+    u = s * F32(size) - F32(0.5)
+    v = t * F32(size) - F32(0.5)
+    i0 = np.floor(u).astype(np.int64)
+    j0 = np.floor(v).astype(np.int64)
+    a = (u - i0).astype(F32)[:, None]
+    b = (v - j0).astype(F32)[:, None]
+    t00, t10 = _fetch(cube, face, i0, j0), _fetch(cube, face, i0 + 1, j0)
+    t01, t11 = _fetch(cube, face, i0, j0 + 1), _fetch(cube, face, i0 + 1, j0 + 1)
+    return (1 - a) * (1 - b) * t00 + a * (1 - b) * t10 + (1 - a) * b * t01 + a * b * t11
+
+
+def sample_volume(volume: Volume, str_: np.ndarray) -> np.ndarray:
+    """GLSL texture(sampler3D, (s, t, r)) with GL_LINEAR and GL_CLAMP_TO_EDGE: (n, 4) float32."""
+    d, h, w = volume.data.shape[:3]
+    coords = str_.astype(F32) * np.array([w, h, d], dtype=F32) - F32(0.5)
+    base = np.floor(coords).astype(np.int64)
+    frac = (coords - base).astype(F32)
+    flat = volume.float_data
+    out = np.zeros((len(coords), 4), dtype=F32)
+    for dz in (0, 1):
+        for dy in (0, 1):
+            for dx in (0, 1):
+                i = np.clip(base[:, 0] + dx, 0, w - 1)
+                j = np.clip(base[:, 1] + dy, 0, h - 1)
+                k = np.clip(base[:, 2] + dz, 0, d - 1)
+                weight = ((frac[:, 0] if dx else 1 - frac[:, 0]) * (frac[:, 1] if dy else 1 - frac[:, 1])
+                          * (frac[:, 2] if dz else 1 - frac[:, 2]))
+                out += weight[:, None] * flat[(k * h + j) * w + i]
+    return out
