@@ -58,6 +58,8 @@ def main():
     glpipe.render(glpipe.load_scene("scenes/showcase.toml")).save(DOCS / "showcase.png")
     mosaic(["texture_perspective", "texture_affine", "checker_repeat", "bump_sphere", "transparency",
             "textured_mesh"], (256, 192), DOCS / "textures.png", columns=3)
+    mosaic(["mirror_sky", "debug_faces", "dynamic_reflection", "solid_textures", "volume_box"], (256, 192),
+           DOCS / "environment.png", columns=5)
     playground_sheet(DOCS / "playground.png")
     glpipe_cli = [sys.executable, "-m", "glpipe"]
     subprocess.run([*glpipe_cli, "compare", "scenes/showcase.toml", "--size", "384x216", "-o", str(DOCS / "compare_showcase.png")])
