@@ -87,15 +87,16 @@ def cloud(size=32, seed=5):
     density = np.zeros((size, size, size))
     color = np.zeros((size, size, size, 3))
     for _ in range(7):
-        centre = rng.uniform(0.2, 0.8, 3)
-        radius = rng.uniform(0.12, 0.28)
+        centre = rng.uniform(0.0, 1.0, 3)
+        radius = rng.uniform(0.15, 0.3)
         hue = rng.uniform(0.2, 1.0, 3)
         blob = np.exp(-(((x - centre[0]) ** 2 + (y - centre[1]) ** 2 + (z - centre[2]) ** 2) / radius ** 2))
         density += blob
         color += blob[..., None] * hue
     color /= np.maximum(density, 1e-6)[..., None]
     shade = np.clip(density, 0, 1)[..., None]
-    rgb = color * shade + (1 - shade) * np.array([0.9, 0.92, 0.95])
+    # clear space takes the colour of its position, so every face of a box shows a gradient
+    rgb = color * shade + (1 - shade) * (0.3 + 0.6 * np.stack([x, y, z], axis=3))
     return np.concatenate([np.rint(rgb * 255), np.full(rgb.shape[:3] + (1,), 255)], axis=3).astype(np.uint8)
 
 

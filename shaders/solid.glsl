@@ -58,8 +58,8 @@ vec3 solid_color(vec3 p) {
     ivec3 c = ivec3(floor(p));
     return ((c.x + c.y + c.z) & 1) == 0 ? vec3(0.92, 0.9, 0.85) : vec3(0.15, 0.16, 0.2);
 #elif SOLID == SOLID_WOOD
-    // rings around the y axis, their radius wobbled by turbulence
-    float r = sqrt(p.x * p.x + p.z * p.z) + 0.35 * turbulence(p * 1.5);
+    // rings around the z axis (the grain of a plank cut along it), their radius wobbled by turbulence
+    float r = sqrt(p.x * p.x + p.y * p.y) + 0.25 * turbulence(p * vec3(1.0, 1.0, 0.25));
     float ring = fract(r * 2.0);
     float dark = ring * ring * (3.0 - 2.0 * ring);
     return lerp3(vec3(0.78, 0.55, 0.3), vec3(0.45, 0.26, 0.12), dark);

@@ -64,7 +64,7 @@ def solid_color(kind: str, p: np.ndarray) -> np.ndarray:
         even = ((c[:, 0] + c[:, 1] + c[:, 2]) & 1) == 0
         return np.where(even[:, None], np.array([0.92, 0.9, 0.85], F32), np.array([0.15, 0.16, 0.2], F32))
     if kind == "wood":
-        r = np.sqrt(p[:, 0] * p[:, 0] + p[:, 2] * p[:, 2]) + F32(0.35) * turbulence(p * F32(1.5))
+        r = np.sqrt(p[:, 0] * p[:, 0] + p[:, 1] * p[:, 1]) + F32(0.25) * turbulence(p * np.array([1.0, 1.0, 0.25], F32))
         ring = (r * F32(2.0)) - np.floor(r * F32(2.0))
         dark = ring * ring * (F32(3.0) - F32(2.0) * ring)
         return lerp(np.array([0.78, 0.55, 0.3], F32), np.array([0.45, 0.26, 0.12], F32), dark[:, None])
