@@ -66,7 +66,7 @@ def test_culling_matches_gpu(gl, cull):
 
 
 def test_triangles_crossing_the_viewport_border(gl, capsys):
-    """Clipped by the guard band and scissor on the GPU, by the scissor alone here: report the residual."""
+    """Clipped against the view volume's x and y planes, as the GPU clips them: the same pixels."""
     rng = np.random.default_rng(11)
     clip = random_triangles(rng, 300, spread=3.0, w_range=(0.5, 2.0))
     gpu, cpu = gpu_coverage(gl.ctx, clip, SIZE), cpu_coverage(clip, SIZE)
@@ -74,7 +74,7 @@ def test_triangles_crossing_the_viewport_border(gl, capsys):
     with capsys.disabled():
         print(f"\n  viewport-crossing triangles: {mismatched} mismatched of {covered} covered pixels")
     assert covered > 10000
-    assert mismatched <= 0.0005 * covered
+    assert mismatched == 0
 
 
 def test_near_plane_and_negative_w(gl):
@@ -85,7 +85,7 @@ def test_near_plane_and_negative_w(gl):
     clip[..., 2] = rng.uniform(-2.5, 2.5, (300, 3)) * np.abs(clip[..., 3])
     gpu, cpu = gpu_coverage(gl.ctx, clip, SIZE), cpu_coverage(clip, SIZE)
     assert gpu.sum() > 2000
-    assert (gpu != cpu).sum() <= 0.0005 * gpu.sum()
+    assert (gpu != cpu).sum() == 0
 
 
 def test_hand_computed_fill_rule():
@@ -263,4 +263,4 @@ def test_random_soup_equals_gpu(gl, seed):
     degenerate = rng.random(8) < 0.25
     clip[degenerate, 2] = clip[degenerate, 0] + rng.random() * (clip[degenerate, 1] - clip[degenerate, 0])
     gpu, cpu = gpu_coverage(gl.ctx, clip, (32, 24)), cpu_coverage(clip, (32, 24))
-    assert (gpu != cpu).sum() <= max(2, 0.0005 * gpu.sum())
+    assert (gpu != cpu).sum() == 0

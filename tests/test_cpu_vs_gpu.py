@@ -79,7 +79,7 @@ def test_near_plane_clipping_scene(gpu, cull):
     g, c = gpu.render(scene), glpipe.render(scene, backend="cpu")
     a = agreement(g, c)
     assert g.coverage.mean() > 0.9
-    assert a["coverage_mismatch"] <= 0.0005 * g.coverage.sum(), a
+    assert a["coverage_mismatch"] == 0, a
     assert a["within_1"] >= 0.995 and a["depth_max_abs"] <= 1e-5, a
 
 

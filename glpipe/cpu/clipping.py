@@ -4,18 +4,19 @@ Each vertex gets an outcode (one bit per plane it is outside of), as in Cohen-Su
 a triangle whose three outcodes share a bit is wholly outside and dropped; one whose outcodes
 are all zero passes untouched (almost every triangle of a scene); only the rest is clipped.
 
-Planes: near (z >= -w) and far (z <= w), as GL's view volume requires, and a guard band for x
-and y far outside the viewport: inside it the rasterizer's scissor does the x/y clipping
-exactly, outside it the coordinates would overflow the sub-pixel integers. Vertex attributes of
-new vertices are interpolated linearly in clip space, with the same float32 formula as Mesa's
-clipper: ``t = d_out / (d_out - d_in)``, ``v = out + t (in - out)``.
+Planes: all six of GL's view volume, -w <= x, y, z <= w, as the implementation the GPU path
+runs on clips them (measured: a guard band, clipping x and y only far outside the viewport,
+left 44 of 575k pixels different on triangles crossing the border; the view volume itself, 0).
+Vertex attributes of new vertices are interpolated linearly in clip space, with the same float32
+formula as Mesa's clipper: ``t = d_out / (d_out - d_in)``, ``v = out + t (in - out)``.
 """
 from __future__ import annotations
 
 import numpy as np
 
-# guard band half-width, in viewport half-widths (|x_ndc| <= GUARD_BAND); 2^14 px on a 512 viewport
-GUARD_BAND = 64.0
+# how far x and y may reach before they are clipped, in viewport half-widths (|x_ndc| <= GUARD_BAND):
+# 1, the view volume itself (see above)
+GUARD_BAND = 1.0
 
 
 def _planes(guard: float) -> np.ndarray:
@@ -33,25 +34,29 @@ def _planes(guard: float) -> np.ndarray:
 PLANES = _planes(GUARD_BAND)
 
 
-def plane_distances(clip: np.ndarray, planes: np.ndarray = PLANES) -> np.ndarray:
+def plane_distances(clip: np.ndarray, planes: np.ndarray | None = None) -> np.ndarray:
     """(..., 4) clip coordinates -> (..., P) signed distances, float32, summed in GLSL's order."""
+    planes = PLANES if planes is None else planes
     c = clip.astype(np.float32)
     return ((c[..., None, 0] * planes[:, 0] + c[..., None, 1] * planes[:, 1]) + c[..., None, 2] * planes[:, 2]) \
         + c[..., None, 3] * planes[:, 3]
 
 
-def outcodes(clip: np.ndarray, planes: np.ndarray = PLANES) -> np.ndarray:
+def outcodes(clip: np.ndarray, planes: np.ndarray | None = None) -> np.ndarray:
     """(..., 4) -> (...,) int: bit k set when the vertex is outside plane k."""
+    planes = PLANES if planes is None else planes
     outside = plane_distances(clip, planes) < 0
     return (outside * (1 << np.arange(len(planes)))).sum(axis=-1)
 
 
-def clip_triangles(clip: np.ndarray, varyings: np.ndarray):
+def clip_triangles(clip: np.ndarray, varyings: np.ndarray, perspective: bool = True):
     """Clip (m, 3, 4) float32 triangles with (m, 3, k) float32 varyings against the view volume.
 
     Returns ``(clip', varyings', source)``: (m', 3, 4), (m', 3, k) and (m',) the input triangle
     each output triangle came from, in input order (primitive order matters to the depth test).
     Triangles with a NaN or infinite coordinate are dropped: GL leaves their results undefined.
+    ``perspective`` False: the varyings are noperspective, and are interpolated at new vertices
+    along the edge in screen space, so clipping leaves their screen-space interpolation unchanged.
     """
     m = len(clip)
     finite = np.isfinite(clip).all(axis=(1, 2))
@@ -65,7 +70,7 @@ def clip_triangles(clip: np.ndarray, varyings: np.ndarray):
     straddling = np.flatnonzero(finite & (all_and == 0) & (all_or != 0))
     pieces_clip, pieces_vary, pieces_src = [clip[accepted]], [varyings[accepted]], [np.flatnonzero(accepted)]
     for i in straddling:
-        polygon = clip_polygon(clip[i], varyings[i], all_or[i])
+        polygon = clip_polygon(clip[i], varyings[i], all_or[i], perspective)
         if polygon is None:
             continue
         c, v = polygon
@@ -80,7 +85,7 @@ def clip_triangles(clip: np.ndarray, varyings: np.ndarray):
     return out_clip[order], out_vary[order], source[order]
 
 
-def clip_polygon(clip: np.ndarray, varyings: np.ndarray, planes_mask: int):
+def clip_polygon(clip: np.ndarray, varyings: np.ndarray, planes_mask: int, perspective: bool = True):
     """Sutherland-Hodgman: clip one convex polygon ((n, 4) clip, (n, k) varyings) plane by plane.
 
     Returns the clipped polygon, or None when less than a triangle is left.
@@ -99,8 +104,23 @@ def clip_polygon(clip: np.ndarray, varyings: np.ndarray, planes_mask: int):
             if (d[prev] >= 0) != (d[cur] >= 0):
                 inside, outside = (prev, cur) if d[prev] >= 0 else (cur, prev)
                 t = np.float32(d[outside] / (d[outside] - d[inside]))
-                out.append(vertices[outside] + t * (vertices[inside] - vertices[outside]))
+                new = vertices[outside] + t * (vertices[inside] - vertices[outside])
+                if not perspective:
+                    # noperspective varyings: the parameter of the new point along the edge on
+                    # screen (x, else y, after the divide), as Mesa's clipper takes it
+                    t_screen = _screen_parameter(vertices[outside, :4], vertices[inside, :4], new[:4], t)
+                    new[4:] = vertices[outside, 4:] + t_screen * (vertices[inside, 4:] - vertices[outside, 4:])
+                out.append(new)
         if len(out) < 3:
             return None
         vertices = np.array(out, dtype=np.float32)
     return vertices[:, :4], vertices[:, 4:]
+
+
+def _screen_parameter(outside: np.ndarray, inside: np.ndarray, new: np.ndarray, t: np.float32) -> np.float32:
+    """Where ``new`` lies between ``outside`` and ``inside`` after the perspective divide."""
+    a, b, p = (v[:2] / v[3] for v in (outside, inside, new))
+    for k in range(2):
+        if a[k] != b[k]:
+            return np.float32((p[k] - a[k]) / (b[k] - a[k]))
+    return t

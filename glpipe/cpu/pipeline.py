@@ -64,7 +64,7 @@ def draw(state: GLState, shading: str, attributes: dict, faces: np.ndarray, unif
     # 2. primitive assembly (10.1): independent triangles
     clip, smooth, flat = assembly.assemble_triangles(faces, out.gl_Position, smooth, flat_packed)
     # 3. clipping against the view volume (13.7), attributes interpolated at new vertices
-    clip, smooth, source = clipping.clip_triangles(clip, smooth)
+    clip, smooth, source = clipping.clip_triangles(clip, smooth, state.raster.perspective_correct)
     # flat varyings come from the provoking vertex (the last) of the original primitive (13.6)
     flat = flat[source, 2]
     # 4. perspective division and the viewport transform (13.8)
