@@ -1,0 +1,99 @@
+"""The seed's curves: explicit y = f(x), parametric (x(t), y(t)) and implicit F(x, y) = 0.
+
+Curves are given by glpipe.expressions and drawn into pixel masks, in GL's window convention
+(pixel (i, j) covers [i, i+1) x [j, j+1), row 0 at the bottom). ``view`` maps the curve's
+coordinates onto the image: (xmin, ymin, xmax, ymax) in curve units covers the whole image.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..expressions import Expression
+
+
+def _to_pixels(x, y, view, size):
+    xmin, ymin, xmax, ymax = view
+    width, height = size
+    return (np.asarray(x) - xmin) / (xmax - xmin) * width, (np.asarray(y) - ymin) / (ymax - ymin) * height
+
+
+def _from_pixels(px, py, view, size):
+    xmin, ymin, xmax, ymax = view
+    width, height = size
+    return xmin + np.asarray(px) / width * (xmax - xmin), ymin + np.asarray(py) / height * (ymax - ymin)
+
+
+def _mark(mask, px, py):
+    height, width = mask.shape
+    i, j = np.floor(px).astype(np.int64), np.floor(py).astype(np.int64)
+    keep = np.isfinite(px) & np.isfinite(py) & (i >= 0) & (i < width) & (j >= 0) & (j < height)
+    mask[j[keep], i[keep]] = True
+
+
+def explicit(f: Expression, view, size) -> np.ndarray:
+    """y = f(x) without gaps: one sample per pixel column where the slope is gentle, and where it
+    is steep, the column is filled between the curve's heights at the column's two edges (so the
+    curve steps along its local major axis, as a line does)."""
+    width, height = size
+    mask = np.zeros((height, width), dtype=bool)
+    edges_px = np.arange(width + 1, dtype=np.float64)
+    edges_x, _ = _from_pixels(edges_px, 0, view, size)
+    _, y_px = _to_pixels(edges_x, f.evaluate(x=edges_x), view, size)
+    for i in range(width):
+        a, b = y_px[i], y_px[i + 1]
+        if not (np.isfinite(a) and np.isfinite(b)):
+            continue
+        low, high = min(a, b), max(a, b)
+        j0, j1 = int(np.floor(low)), int(np.floor(high))
+        j0, j1 = max(j0, 0), min(j1, height - 1)
+        if j0 <= j1:
+            mask[j0:j1 + 1, i] = True
+    return mask
+
+
+def parametric(x: Expression, y: Expression, t_range, view, size, max_step: float = 0.5) -> np.ndarray:
+    """(x(t), y(t)) for t in [t0, t1], with adaptive steps: an interval whose ends land more than
+    ``max_step`` pixels apart is halved until they do not, so the curve has no gaps where it is
+    fast and no wasted samples where it is slow."""
+    width, height = size
+    mask = np.zeros((height, width), dtype=bool)
+    t = np.linspace(t_range[0], t_range[1], 65)
+    for _ in range(24):
+        px, py = _to_pixels(x.evaluate(t=t), y.evaluate(t=t), view, size)
+        gaps = np.hypot(np.diff(px), np.diff(py))
+        split = ~(gaps <= max_step) & np.isfinite(gaps)
+        if not split.any():
+            break
+        t = np.sort(np.concatenate([t, 0.5 * (t[:-1][split] + t[1:][split])]))
+    px, py = _to_pixels(x.evaluate(t=t), y.evaluate(t=t), view, size)
+    _mark(mask, px, py)
+    return mask
+
+
+def implicit_field(F: Expression, view, size) -> np.ndarray:
+    """(H, W) F at the pixel centres."""
+    width, height = size
+    i, j = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
+    x, y = _from_pixels(i, j, view, size)
+    return F.evaluate(x=x, y=y)
+
+
+def implicit(F: Expression, view, size) -> np.ndarray:
+    """F(x, y) = 0 by sign changes: a pixel is on the curve when F at its centre and at a right or
+    upper neighbour's centre have different signs (or F is exactly 0 there)."""
+    f = implicit_field(F, view, size)
+    sign = np.sign(f)
+    mask = sign == 0
+    horizontal = sign[:, :-1] * sign[:, 1:] < 0
+    vertical = sign[:-1, :] * sign[1:, :] < 0
+    mask[:, :-1] |= horizontal
+    mask[:-1, :] |= vertical
+    return mask
+
+
+def partition(F: Expression, view, size) -> np.ndarray:
+    """The seed's partition of the plane: (H, W) int8, +1 where F > 0, -1 where F < 0, 0 on the curve."""
+    f = implicit_field(F, view, size)
+    out = np.sign(f).astype(np.int8)
+    out[implicit(F, view, size)] = 0
+    return out
