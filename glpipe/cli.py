@@ -135,11 +135,11 @@ def _info(args) -> int:
 
 
 def _write_json(path, data) -> None:
-    from .frame import _atomic_write
+    from .frame import atomic_write
 
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     text = json.dumps(data, indent=2, allow_nan=False) + "\n"
-    _atomic_write(path, lambda handle: handle.write(text.encode("utf-8")))
+    atomic_write(path, lambda handle: handle.write(text.encode("utf-8")))
 
 
 def _compare(args) -> int:

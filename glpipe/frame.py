@@ -40,7 +40,7 @@ class Frame:
             write_npy(depth_path, self.depth)
 
 
-def _atomic_write(path, write) -> None:
+def atomic_write(path, write) -> None:
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
     if not directory.is_dir():
@@ -72,9 +72,9 @@ def write_png(path, rgba: np.ndarray) -> None:
     from PIL import Image
 
     image = Image.fromarray(np.ascontiguousarray(rgba))
-    _atomic_write(path, lambda handle: image.save(handle, format="PNG", compress_level=1))
+    atomic_write(path, lambda handle: image.save(handle, format="PNG", compress_level=1))
 
 
 def write_npy(path, array: np.ndarray) -> None:
     """An array to a .npy file, via a temporary file and a rename."""
-    _atomic_write(path, lambda handle: np.save(handle, array))
+    atomic_write(path, lambda handle: np.save(handle, array))

@@ -291,11 +291,11 @@ def write_animation(path, images: list, fps: float) -> None:
     """Animated GIF or APNG (by the suffix) of (H, W, 4) uint8 frames, written atomically."""
     from PIL import Image
 
-    from .frame import _atomic_write
+    from .frame import atomic_write
 
     path = Path(path)
     frames = [Image.fromarray(im).convert("RGB" if path.suffix.lower() == ".gif" else "RGBA") for im in images]
     duration = int(round(1000.0 / fps))
     kind = "GIF" if path.suffix.lower() == ".gif" else "PNG"
-    _atomic_write(path, lambda handle: frames[0].save(handle, format=kind, save_all=True, append_images=frames[1:],
+    atomic_write(path, lambda handle: frames[0].save(handle, format=kind, save_all=True, append_images=frames[1:],
                                                       duration=duration, loop=0))

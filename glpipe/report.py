@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from .compare import GREEN_CLOSE, GREEN_SAME, MAGENTA, RED, Comparison
-from .frame import _atomic_write, write_png
+from .frame import atomic_write, write_png
 
 MIN_PANEL_WIDTH = 224
 CAPTION_HEIGHT = 22
@@ -171,7 +171,7 @@ td.thumbs img {{ height: 96px; margin-right: 4px; image-rendering: pixelated; bo
 </tbody></table></body></html>
 """
     path = folder / "index.html"
-    _atomic_write(path, lambda handle: handle.write(page.encode("utf-8")))
+    atomic_write(path, lambda handle: handle.write(page.encode("utf-8")))
     return path
 
 
