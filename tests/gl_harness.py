@@ -58,3 +58,30 @@ def cpu_coverage(clip: np.ndarray, size, cull: str = "none") -> np.ndarray:
     for frags in raster.rasterize(tris, size):
         out[source[tris.index[frags.triangle]], frags.y, frags.x] = True
     return out
+
+
+def gpu_lines(ctx, segments: np.ndarray, size) -> np.ndarray:
+    """(m, H, W) bool, GL row order: the pixels GL_LINES draws for each pixel-centre segment.
+
+    segments : (m, 2, 2) integer pixel coordinates (i, j) of the two ends; each end is placed at
+    its pixel's centre.
+    """
+    import moderngl
+
+    width, height = size
+    prog = ctx.program(
+        vertex_shader="#version 330 core\nin vec2 p;\nuniform vec2 size;\n"
+                      "void main() { gl_Position = vec4((p + 0.5) / size * 2.0 - 1.0, 0.0, 1.0); }\n",
+        fragment_shader="#version 330 core\nout vec4 c;\nvoid main() { c = vec4(1.0); }\n")
+    prog["size"].value = (float(width), float(height))
+    fbo = ctx.framebuffer([ctx.renderbuffer(size, 4)])
+    vao = ctx.vertex_array(prog, [(ctx.buffer(np.ascontiguousarray(segments, dtype="f4").tobytes()), "2f", "p")])
+    fbo.use()
+    ctx.viewport = (0, 0, width, height)
+    ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+    out = np.zeros((len(segments), height, width), dtype=bool)
+    for k in range(len(segments)):
+        fbo.clear(0.0, 0.0, 0.0, 0.0)
+        vao.render(moderngl.LINES, vertices=2, first=2 * k)
+        out[k] = np.frombuffer(fbo.read(components=1, alignment=1), dtype=np.uint8).reshape(height, width) > 0
+    return out

@@ -229,3 +229,27 @@ def test_expression_glsl_matches_numpy(gl, tmp_path):
     X, Y = np.meshgrid(xs, ys)
     expected = np.floor(np.clip(0.5 + 0.25 * e.evaluate(x=X, y=Y), 0, 1) * 255 + 0.5)
     assert np.abs(image[..., 0].astype(int) - expected).max() <= 1
+
+
+def test_bresenham_against_gl_lines(gl, capsys):
+    """GL's line rule (diamond exit) and the midpoint rule differ at ends and exact ties: compare
+    with one pixel of position deviation, and report what is left."""
+    from gl_harness import gpu_lines
+    from glpipe.compare import channel_error
+
+    size = (64, 48)
+    rng = np.random.default_rng(4)
+    segments = np.stack([rng.integers([0, 0], [64, 48], (300, 2)) for _ in range(2)], axis=1)
+    gl_masks = gpu_lines(gl.ctx, segments, size)
+    exact = residual = drawn = 0
+    for (a, b), g in zip(segments, gl_masks):
+        ours = lines.plot(lines.bresenham(a[0], a[1], b[0], b[1]), size)
+        exact += (ours != g).sum()
+        drawn += ours.sum()
+        img = lambda m: np.repeat(m[..., None].astype(np.uint8) * 255, 4, axis=2)
+        residual += (channel_error(img(ours), img(g), radius=1) > 0).sum()
+    with capsys.disabled():
+        print(f"\n  Bresenham vs GL_LINES, 300 lines: {exact} pixels differ exactly, {residual} after 1 px of deviation"
+              f" ({drawn} drawn)")
+    assert residual == 0  # every pixel of each has a neighbour within one pixel in the other
+    assert exact < 0.2 * drawn
