@@ -11,7 +11,7 @@ from PIL import Image
 import glpipe
 from glpipe.compare import channel_error, compare, flip_error
 from glpipe.frame import Frame
-from glpipe.tolerances import DEFAULT, EXACT, Tolerance
+from glpipe.tolerances import DEFAULT, EXACT
 from conftest import SCENES, run_cli
 
 H, W = 48, 64

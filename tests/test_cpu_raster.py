@@ -6,7 +6,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from glpipe.cpu import clipping, interpolation, raster, textbook
+from glpipe.cpu import interpolation, raster, textbook
 from glpipe.cpu.fragment_ops import VisibilityBuffer
 from glpipe.cpu.state import DEPTH_MAX, DepthState, RasterState, Viewport, depth_to_fixed
 from gl_harness import cpu_coverage, gpu_coverage

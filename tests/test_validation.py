@@ -72,7 +72,6 @@ def test_every_scene_has_an_approved_image():
 
 def test_failure_writes_the_composite(gpu, tmp_path, monkeypatch):
     """A deliberately broken render fails with the composite's path in the message."""
-    import conftest
     import test_validation
 
     monkeypatch.setattr(test_validation, "TEST_OUTPUT", tmp_path)

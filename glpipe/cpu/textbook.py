@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .raster import ONE, Triangles, edge, edge_coefficients
+from .raster import ONE, Triangles, edge_coefficients
 
 
 def inside(tris: Triangles, t: int, i: int, j: int) -> bool:
