@@ -101,3 +101,11 @@ def sky_matrix(camera, size) -> np.ndarray:
     rotation = view.copy()
     rotation[:3, 3] = 0.0
     return np.linalg.inv(projection @ rotation).astype(np.float32)
+
+
+def object_centre(obj) -> np.ndarray:
+    """(3,) float64 world-space centre of an object's bounding box (what transparency sorting
+    and dynamic cube maps are measured from)."""
+    p = obj.load_mesh().positions.astype(np.float64)
+    centre = (p.min(axis=0) + p.max(axis=0)) / 2
+    return (model_matrix(obj.translate, obj.rotate, obj.scale) @ np.append(centre, 1.0))[:3]

@@ -206,15 +206,6 @@ def load_volume(path) -> Volume:
     return Volume(np.ascontiguousarray(data), path.name)
 
 
-def object_centre(obj) -> np.ndarray:
-    """(3,) world-space centre of an object's bounding box."""
-    from .camera import model_matrix
-
-    p = obj.load_mesh().positions.astype(np.float64)
-    centre = (p.min(axis=0) + p.max(axis=0)) / 2
-    return (model_matrix(obj.translate, obj.rotate, obj.scale) @ np.append(centre, 1.0))[:3]
-
-
 def face_scenes(scene, index: int) -> list:
     """The six scenes whose renders are the faces of object ``index``'s dynamic cube map.
 
@@ -222,6 +213,8 @@ def face_scenes(scene, index: int) -> list:
     object itself; mirrors in them reflect the static environment only (no recursion).
     """
     import dataclasses
+
+    from .camera import object_centre
 
     obj = scene.objects[index]
     size = obj.material.cubemap_size

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .camera import model_matrix
+from .camera import object_centre
 
 
 def draw_order(scene) -> list[int]:
@@ -17,11 +17,7 @@ def draw_order(scene) -> list[int]:
     eye = np.asarray(scene.camera.eye, dtype=np.float64)
 
     def distance(i):
-        obj = scene.objects[i]
-        p = obj.load_mesh().positions.astype(np.float64)
-        centre = (p.min(axis=0) + p.max(axis=0)) / 2
-        world = model_matrix(obj.translate, obj.rotate, obj.scale) @ np.append(centre, 1.0)
-        return -float(np.linalg.norm(world[:3] - eye)), i
+        return -float(np.linalg.norm(object_centre(scene.objects[i]) - eye)), i
 
     transparent = sorted((i for i, obj in enumerate(scene.objects) if obj.material.transparent), key=distance)
     return opaque + transparent
