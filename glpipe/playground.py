@@ -236,6 +236,7 @@ class Playground:
         stamp = (float(now.year), float(now.month - 1), float(now.day),
                  now.hour * 3600.0 + now.minute * 60.0 + now.second + now.microsecond / 1e6)
         self.ctx.disable(0x0B71 | 0x0B44)  # DEPTH_TEST | CULL_FACE: a fullscreen pass wants neither
+        self.ctx.clear_samplers(0, 4)      # channels use their textures' own filtering
         for name, p in self.buffer_passes.items():
             target = 1 - self.newest[name]
             fbo = self.buffer_targets[name][target]

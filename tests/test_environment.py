@@ -31,6 +31,7 @@ def gpu_faces(ctx, directions: np.ndarray) -> np.ndarray:
     fbo = ctx.framebuffer([ctx.renderbuffer((n, 1), 4)])
     fbo.use()
     ctx.viewport = (0, 0, n, 1)
+    ctx.clear_samplers(0, 8)  # the texture's own (nearest) filtering, whatever ran before
     cube.use(0)
     prog["c"] = 0
     vao.render(moderngl.POINTS)

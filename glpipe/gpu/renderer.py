@@ -296,6 +296,8 @@ class GpuRenderer:
         if blending:
             ctx.disable(moderngl.BLEND)
             fbo.depth_mask = True
+        # sampler objects override a texture's own state: leave none bound for other code
+        ctx.clear_samplers(0, ENVIRONMENT_UNIT + 1)
         width, height = size
         color = np.frombuffer(fbo.read(components=4, alignment=1), dtype=np.uint8).reshape(height, width, 4)
         depth = np.frombuffer(fbo.read(components=1, attachment=-1, alignment=1, dtype="f4"),
