@@ -97,6 +97,29 @@ class Material:
         return self.opacity < 1.0
 
 
+SHAPE_TYPES = ("line", "polyline", "polygon", "circle", "curve")
+LINE_ALGORITHMS = ("bresenham", "dda")
+FILL_RULES = ("even-odd", "non-zero")
+
+
+@dataclass(frozen=True)
+class Shape:
+    """A 2D primitive drawn over the image in pixel coordinates (origin bottom-left, y up).
+
+    points : ((x, y), ...) for lines, polylines (integer pixels) and polygons
+    """
+
+    type: str = "line"
+    points: tuple = ()
+    algorithm: str = "bresenham"
+    fill: str = "even-odd"
+    center: tuple[int, int] = (0, 0)
+    radius: int = 1
+    expression: str = ""
+    view: tuple[float, float, float, float] = (-1.0, -1.0, 1.0, 1.0)
+    color: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+
+
 @dataclass(frozen=True)
 class Environment:
     """[environment]: a cube map (built-in name or absolute path) and whether it is the background."""
@@ -139,6 +162,7 @@ class Scene:
     # [compare] overrides of glpipe.tolerances.DEFAULT, as (key, value) pairs
     compare: tuple[tuple[str, Any], ...] = ()
     environment: Environment = field(default_factory=Environment)
+    shapes: tuple[Shape, ...] = ()
 
     @property
     def size(self) -> tuple[int, int]:
@@ -211,8 +235,48 @@ def parse_scene(text: str, path: Path | str = "<scene>") -> Scene:
     lights = tuple(_read_light(t) for t in light_tables) if "lights" in data else DEFAULT_LIGHTS
     objects = tuple(_read_object(t, render, environment) for t in root.array_of_tables("objects"))
     compare = _read_compare(root.table("compare"))
+    shapes = tuple(_read_shape(t) for t in root.array_of_tables("shapes"))
     root.finish()
-    return Scene(render, camera, lighting, lights, objects, path, compare, environment)
+    return Scene(render, camera, lighting, lights, objects, path, compare, environment, shapes)
+
+
+def _read_shape(t: "_Table") -> Shape:
+    from .triangulate import is_simple
+    from .expressions import ExpressionError, parse
+
+    d = Shape()
+    kind = t.choice("type", SHAPE_TYPES, None)
+    if kind is None:
+        t.fail("type", "a shape type: " + " | ".join(f'"{k}"' for k in SHAPE_TYPES), "nothing (the key is required)")
+    points = tuple(tuple(p) for p in t.vec_array("points", 2, []))
+    algorithm = t.choice("algorithm", LINE_ALGORITHMS, d.algorithm)
+    fill = t.choice("fill", FILL_RULES, d.fill)
+    center = t.vec("center", 2, d.center)
+    radius = t.integer("radius", d.radius, low=0)
+    expression = t.string("expression", d.expression)
+    view = t.vec("view", 4, d.view)
+    color = t.vec("color", 4, d.color)
+    if kind in ("line", "polyline", "circle"):
+        integral = points if kind != "circle" else (center,)
+        if any(v != int(v) for p in integral for v in p):
+            t.fail("points" if kind != "circle" else "center", "whole pixel coordinates for this algorithm", list(map(list, integral)))
+    needed = {"line": 2, "polyline": 2, "polygon": 3}.get(kind, 0)
+    if kind == "line" and len(points) != 2:
+        t.fail("points", "exactly 2 points [[x1, y1], [x2, y2]]", f"{len(points)} points (count)")
+    if len(points) < needed:
+        t.fail("points", f"at least {needed} points", f"{len(points)} points (count)")
+    if kind == "polygon" and not is_simple(points):
+        t.fail("points", "a simple polygon (its edges must not cross)", "a self-intersecting polygon (points)")
+    if kind == "curve":
+        try:
+            parse(expression, allowed=("x", "y"))
+        except ExpressionError as exc:
+            raise SceneError(f"{t.ctx.where(t._path('expression'))}: {t._path('expression')}: {exc}") from None
+        if view[2] <= view[0] or view[3] <= view[1]:
+            t.fail("view", "[xmin, ymin, xmax, ymax] with xmax > xmin and ymax > ymin", list(view))
+    shape = Shape(kind, points, algorithm, fill, tuple(int(v) for v in center), radius, expression, view, color)
+    t.finish()
+    return shape
 
 
 def _read_environment(t: "_Table") -> Environment:

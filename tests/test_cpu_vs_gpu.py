@@ -13,8 +13,8 @@ SCENE_FILES = sorted(SCENES.glob("*.toml"))
 def untextured(path) -> bool:
     """No sampled texture: image maps, volumes, cube maps (procedural solid textures are computed)."""
     scene = glpipe.load_scene(path)
-    if scene.environment.cubemap is not None:
-        return False
+    if scene.environment.cubemap is not None or scene.shapes:
+        return False  # shapes: GL's line rule and sign changes differ within a pixel (test_shapes.py)
     return not any(o.material.texture or o.material.specular_map or o.material.bump_map or o.material.volume
                    or o.material.reflectivity > 0 for o in scene.objects)
 

@@ -22,6 +22,7 @@ from ..textures import load_texture
 from . import assembly, clipping, interpolation, raster
 from .fragment_ops import VisibilityBuffer
 from .programs import MeshUniforms, mesh_fragment_shader, mesh_vertex_shader, sky_fragment_shader
+from .shapes import draw_shapes
 from .state import Framebuffer, GLState, RasterState, Viewport, depth_to_fixed, fixed_to_depth, float_to_unorm8
 from .texture import Sampler
 
@@ -202,6 +203,8 @@ def render_scene(scene) -> Frame:
         record = draw(state, shading, attributes, faces, uniforms, 0, transparent_test)
         for tri, x, y, order, pixel in passed:
             blend(framebuffer, pixel, order, shade(record, tri, x, y))
+    # 2D shapes last, over everything, in their order (no depth test)
+    draw_shapes(scene.shapes, framebuffer.color, size)
     # GL's rows start at the bottom; a Frame's row 0 is the top of the picture
     return Frame(framebuffer.color[::-1], fixed_to_depth(framebuffer.depth)[::-1], "cpu")
 

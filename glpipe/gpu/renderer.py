@@ -15,7 +15,10 @@ from ..errors import ContextError
 from ..frame import Frame
 from ..lighting import light_arrays, material_terms
 from ..environment import cubemap_from_frames, face_scenes, load_cubemap, load_volume
+from ..expressions import parse
 from ..scene import SOLID_TEXTURES
+from ..shapes import circle_expression, pixel_index_view
+from ..triangulate import triangulate_ear_clipping
 from ..order import draw_order
 from ..textures import load_texture
 from .context import GLContext, gl_context
@@ -65,6 +68,8 @@ class Draw:
     uniforms: dict        # name -> bytes, already trimmed to what the program declares
     textures: list        # (unit, texture, sampler)
     transparent: bool
+    mode: int = 0x0004    # GL_TRIANGLES
+    vertices: int = -1
 
 
 class GpuRenderer:
@@ -84,6 +89,7 @@ class GpuRenderer:
         self._volumes: dict = {}
         self._cubemaps: dict = {}
         self._sky = None
+        self._shape_programs: dict = {}
         enable = context.function("glEnable", None, ("uint",))
         if enable:
             enable(GL_TEXTURE_CUBE_MAP_SEAMLESS)  # filtering across cube faces, as the reference does
@@ -160,6 +166,47 @@ class GpuRenderer:
             self._cubemaps[key] = tex
         return self._cubemaps[key]
 
+    def shape_program(self):
+        if "shape" not in self._shape_programs:
+            folder = shader_dir()
+            self._shape_programs["shape"] = build_program(self.ctx, folder / "shape.vert", folder / "shape.frag")
+        return self._shape_programs["shape"]
+
+    def curve_program(self, glsl: str):
+        """The implicit-curve program for one expression (GLSL text), compiled once."""
+        if glsl not in self._shape_programs:
+            folder = shader_dir()
+            program = build_program(self.ctx, folder / "sky.vert", folder / "implicit_curve.frag", {"CURVE(x, y)": glsl})
+            self._shape_programs[glsl] = (program, self.ctx.vertex_array(program, []))
+        return self._shape_programs[glsl]
+
+    def shape_draws(self, scene) -> list[Draw]:
+        """The GPU counterparts of the scene's [[shapes]]: GL_LINES for lines, the reference's
+        ear-clipped triangles for polygons, a fragment shader's sign changes for curves and circles."""
+        draws = []
+        size = np.asarray(scene.size, dtype="f4")
+        for shape in scene.shapes:
+            color = np.asarray(shape.color, dtype="f4")
+            if shape.type in ("circle", "curve"):
+                text = circle_expression(shape) if shape.type == "circle" else shape.expression
+                view = pixel_index_view(scene.size) if shape.type == "circle" else shape.view
+                program, vao = self.curve_program(parse(text, allowed=("x", "y")).glsl)
+                values = {"u_view": np.asarray(view, dtype="f4"), "u_size": size, "u_color": color}
+                draws.append(Draw(program, vao, _uniform_bytes(program, values), [], False, 0x0004, 3))
+                continue
+            program = self.shape_program()
+            points = np.asarray(shape.points, dtype="f4")
+            if shape.type == "polygon":
+                vertices, mode = points[triangulate_ear_clipping(points)].reshape(-1, 2), 0x0004  # GL_TRIANGLES
+            else:
+                # segment ends at the centres of their pixels; GL_LINES draws each by GL's line rule
+                vertices = np.stack([points[:-1], points[1:]], axis=1).reshape(-1, 2) + np.float32(0.5)
+                mode = 0x0001  # GL_LINES
+            vao = self.ctx.vertex_array(program, [(self.ctx.buffer(np.ascontiguousarray(vertices, "f4").tobytes()), "2f", "a_pixel")])
+            draws.append(Draw(program, vao, _uniform_bytes(program, {"u_size": size, "u_color": color}), [], False, mode,
+                              len(vertices)))
+        return draws
+
     def sky_program(self):
         if self._sky is None:
             folder = shader_dir()
@@ -195,7 +242,7 @@ class GpuRenderer:
 
     # --- drawing -------------------------------------------------------------------------------
     def prepare(self, scene) -> tuple:
-        """(sky draw or None, the objects' draws): built once per distinct scene value."""
+        """(sky draw or None, the objects' draws, the shapes' draws): built once per scene value."""
         prepared = self._prepared.get(scene)
         if prepared is not None:
             return prepared
@@ -258,7 +305,7 @@ class GpuRenderer:
                 [(ENVIRONMENT_UNIT, self.cube_texture(environment), None)], False)
         if len(self._prepared) >= PREPARED_SCENES:
             self._prepared.pop(next(iter(self._prepared)))
-        self._prepared[scene] = (sky, draws)
+        self._prepared[scene] = (sky, draws, self.shape_draws(scene))
         return self._prepared[scene]
 
     def render(self, scene) -> Frame:
@@ -267,7 +314,7 @@ class GpuRenderer:
 
         size = tuple(scene.size)
         ctx = self.ctx
-        sky, draws = self.prepare(scene)
+        sky, draws, shapes = self.prepare(scene)
         fbo = self.target(size)
         fbo.use()
         ctx.viewport = (0, 0, *size)
@@ -296,6 +343,13 @@ class GpuRenderer:
         if blending:
             ctx.disable(moderngl.BLEND)
             fbo.depth_mask = True
+        if shapes:
+            # 2D shapes last, over everything, in their order: no depth test, no culling
+            ctx.enable_only(0)
+            fbo.depth_mask = False
+            for draw in shapes:
+                self._draw(draw)
+            fbo.depth_mask = True
         # sampler objects override a texture's own state: leave none bound for other code
         ctx.clear_samplers(0, ENVIRONMENT_UNIT + 1)
         width, height = size
@@ -318,7 +372,7 @@ class GpuRenderer:
                 sampler.use(location=unit)
             else:
                 self.ctx.clear_samplers(unit, unit + 1)  # the texture's own filter and wrap apply
-        draw.vao.render(0x0004, vertices=vertices)  # GL_TRIANGLES
+        draw.vao.render(draw.mode, vertices=draw.vertices if vertices < 0 else vertices)
 
 
 def _uniform_bytes(program, values: dict) -> dict:

@@ -1,0 +1,27 @@
+#version 330 core
+// An implicit curve F(x, y) = 0 drawn by sign changes (the reference: glpipe/cpu/curves.py):
+// a pixel is on the curve when F is zero at its centre, or has the other sign at the centre of
+// its right or upper neighbour. The loader defines CURVE(x, y), the shape's expression in GLSL.
+uniform vec4 u_view;    // xmin, ymin, xmax, ymax: the curve coordinates the image covers
+uniform vec2 u_size;
+uniform vec4 u_color;
+out vec4 frag_color;
+
+float field(vec2 pixel_centre) {
+    vec2 p = u_view.xy + pixel_centre / u_size * (u_view.zw - u_view.xy);
+    float x = p.x;
+    float y = p.y;
+    return CURVE(x, y);
+}
+
+void main() {
+    vec2 c = gl_FragCoord.xy;
+    float s = sign(field(c));
+    bool on = s == 0.0
+        || (c.x + 1.0 < u_size.x && s * sign(field(c + vec2(1.0, 0.0))) < 0.0)
+        || (c.y + 1.0 < u_size.y && s * sign(field(c + vec2(0.0, 1.0))) < 0.0);
+    if (!on) {
+        discard;
+    }
+    frag_color = u_color;
+}

@@ -1,0 +1,67 @@
+"""[[shapes]] in scene files: the seed's 2D algorithms on the CPU, their GL counterparts on the GPU."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import glpipe
+from glpipe.compare import compare
+from glpipe.tolerances import EXACT
+from conftest import SCENES, scene_from
+
+POLYGONS = """
+lights = []
+[render]
+size = [96, 80]
+[[shapes]]
+type = "polygon"
+points = [[4.25, 3.5], [60, 6], [50.5, 30], [90, 40], [45, 77.75], [20, 40.5], [6, 60]]
+color = [0.2, 0.6, 0.9, 1.0]
+[[shapes]]
+type = "polygon"
+points = [[70, 50], [92, 52], [88, 76], [72, 70]]
+color = [0.9, 0.5, 0.1, 1.0]
+"""
+
+
+def test_polygon_triangles_cover_exactly_the_scanline_fill(gpu):
+    scene = scene_from(POLYGONS)
+    g, c = gpu.render(scene), glpipe.render(scene, backend="cpu")
+    result = compare(c.color, g.color, EXACT.replace(max_abs=1, channel=1))
+    assert result.pixels_over_tol == 0, result.failures
+    assert (c.color[..., 0] != 0).sum() > 2000
+
+
+def test_lines_within_one_pixel_of_gl_lines(gpu):
+    scene = glpipe.load_scene(SCENES / "lines_and_circles.toml")
+    g, c = gpu.render(scene), glpipe.render(scene, backend="cpu")
+    strict = compare(c.color, g.color, EXACT)
+    deviating = compare(c.color, g.color, EXACT.replace(radius=1, max_abs=1, channel=1))
+    assert strict.pixels_over_tol > 0            # the two line rules do differ ...
+    assert deviating.pixels_over_tol == 0       # ... but never by more than a pixel
+
+
+def test_bresenham_pixels_in_the_scene():
+    scene = scene_from('lights = []\n[render]\nsize = [8, 4]\n[[shapes]]\ntype = "line"\npoints = [[0, 0], [5, 2]]\n')
+    frame = glpipe.render(scene, backend="cpu")
+    lit = {(int(x), int(3 - y)) for y, x in zip(*np.nonzero(frame.color[..., 0]))}  # back to y-up rows
+    assert lit == {(0, 0), (1, 0), (2, 1), (3, 1), (4, 2), (5, 2)}
+
+
+@pytest.mark.parametrize("text,fragment", [
+    ('type = "polygon"\npoints = [[0, 0], [4, 0]]', "at least 3 points"),
+    ('type = "polygon"\npoints = [[0, 0], [4, 4], [4, 0], [0, 4]]', "simple polygon"),
+    ('type = "line"\npoints = [[0, 0], [4, 4], [5, 5]]', "exactly 2 points"),
+    ('type = "line"\npoints = [[0, 0.5], [4, 4]]', "whole pixel coordinates"),
+    ('type = "curve"\nexpression = "x^2 + z"', "unknown name 'z'"),
+    ('type = "curve"\nexpression = "x^2 +"', "does not parse"),
+    ('type = "curve"\nexpression = "__import__(1)"', "unknown function"),
+    ('type = "spline"', '"line" | "polyline"'),
+    ('points = [[0, 0], [1, 1]]', "shape type"),
+])
+def test_malformed_shapes_name_the_shape(tmp_path, text, fragment):
+    (tmp_path / "s.toml").write_text(f"[[shapes]]\ntype = \"circle\"\n[[shapes]]\n{text}\n")
+    with pytest.raises(glpipe.SceneError) as info:
+        glpipe.load_scene(tmp_path / "s.toml")
+    message = str(info.value)
+    assert "shapes[1]" in message and fragment in message, message
