@@ -60,6 +60,7 @@ def main():
             "textured_mesh"], (256, 192), DOCS / "textures.png", columns=3)
     mosaic(["mirror_sky", "debug_faces", "dynamic_reflection", "solid_textures", "volume_box"], (256, 192),
            DOCS / "environment.png", columns=5)
+    mosaic(["lines_and_circles", "polygons_and_curves"], (320, 228), DOCS / "shapes.png", columns=2)
     playground_sheet(DOCS / "playground.png")
     glpipe_cli = [sys.executable, "-m", "glpipe"]
     subprocess.run([*glpipe_cli, "compare", "scenes/showcase.toml", "--size", "384x216", "-o", str(DOCS / "compare_showcase.png")])
