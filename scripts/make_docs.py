@@ -12,12 +12,17 @@ from glpipe.frame import write_png
 DOCS = Path("docs")
 
 
-def mosaic(names, size, path, columns):
+def mosaic(names, size, path, columns, zoom=None):
+    """Renders side by side with captions; ``zoom``: render at the scene's own size (shapes are in
+    its pixels) and enlarge by that factor instead of rendering at ``size``."""
     font = ImageFont.load_default(size=13)
     tiles = []
     for name in names:
-        frame = glpipe.render(glpipe.load_scene(f"scenes/{name}.toml").with_size(size))
+        scene = glpipe.load_scene(f"scenes/{name}.toml")
+        frame = glpipe.render(scene if zoom else scene.with_size(size))
         tile = Image.fromarray(np.ascontiguousarray(frame.color)).convert("RGB")
+        if zoom:
+            tile = tile.resize((tile.width * zoom, tile.height * zoom), Image.NEAREST).crop((0, 0, *size))
         canvas = Image.new("RGB", (size[0], size[1] + 20), (24, 26, 30))
         canvas.paste(tile, (0, 20))
         ImageDraw.Draw(canvas).text((4, 3), f"{name}.toml", fill=(230, 232, 235), font=font)
@@ -60,7 +65,7 @@ def main():
             "textured_mesh"], (256, 192), DOCS / "textures.png", columns=3)
     mosaic(["mirror_sky", "debug_faces", "dynamic_reflection", "solid_textures", "volume_box"], (256, 192),
            DOCS / "environment.png", columns=5)
-    mosaic(["lines_and_circles", "polygons_and_curves"], (320, 228), DOCS / "shapes.png", columns=2)
+    mosaic(["lines_and_circles", "polygons_and_curves"], (384, 256), DOCS / "shapes.png", columns=2, zoom=2)
     playground_sheet(DOCS / "playground.png")
     glpipe_cli = [sys.executable, "-m", "glpipe"]
     subprocess.run([*glpipe_cli, "compare", "scenes/showcase.toml", "--size", "384x216", "-o", str(DOCS / "compare_showcase.png")])
