@@ -97,7 +97,8 @@ class Material:
         return self.opacity < 1.0
 
 
-SHAPE_TYPES = ("line", "polyline", "polygon", "circle", "curve")
+SHAPE_TYPES = ("line", "polyline", "polygon", "circle", "curve", "partition")
+CLIP_ALGORITHMS = ("sutherland-hodgman", "cohen-sutherland")
 LINE_ALGORITHMS = ("bresenham", "dda")
 FILL_RULES = ("even-odd", "non-zero")
 
@@ -118,6 +119,17 @@ class Shape:
     expression: str = ""
     view: tuple[float, float, float, float] = (-1.0, -1.0, 1.0, 1.0)
     color: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    # partition: the colours of F > 0 and F < 0 (F = 0 takes ``color``)
+    positive_color: tuple[float, float, float, float] = (0.85, 0.45, 0.25, 1.0)
+    negative_color: tuple[float, float, float, float] = (0.2, 0.4, 0.8, 1.0)
+
+
+@dataclass(frozen=True)
+class Clip:
+    """[clip]: a window [xmin, ymin, xmax, ymax] in whole pixels that shapes are clipped to."""
+
+    window: tuple[int, int, int, int] | None = None
+    algorithm: str = "sutherland-hodgman"  # for polygons; lines always use Cohen-Sutherland
 
 
 @dataclass(frozen=True)
@@ -163,6 +175,7 @@ class Scene:
     compare: tuple[tuple[str, Any], ...] = ()
     environment: Environment = field(default_factory=Environment)
     shapes: tuple[Shape, ...] = ()
+    clip: Clip = field(default_factory=Clip)
 
     @property
     def size(self) -> tuple[int, int]:
@@ -236,8 +249,20 @@ def parse_scene(text: str, path: Path | str = "<scene>") -> Scene:
     objects = tuple(_read_object(t, render, environment) for t in root.array_of_tables("objects"))
     compare = _read_compare(root.table("compare"))
     shapes = tuple(_read_shape(t) for t in root.array_of_tables("shapes"))
+    clip = _read_clip(root.table("clip"))
     root.finish()
-    return Scene(render, camera, lighting, lights, objects, path, compare, environment, shapes)
+    return Scene(render, camera, lighting, lights, objects, path, compare, environment, shapes, clip)
+
+
+def _read_clip(t: "_Table") -> Clip:
+    window = t.vec("window", 4, (0, 0, 0, 0)) if "window" in t.data else None
+    if window is not None:
+        if any(v != int(v) for v in window) or window[2] <= window[0] or window[3] <= window[1]:
+            t.fail("window", "[xmin, ymin, xmax, ymax] in whole pixels with xmax > xmin and ymax > ymin", list(window))
+        window = tuple(int(v) for v in window)
+    clip = Clip(window, t.choice("algorithm", CLIP_ALGORITHMS, Clip().algorithm))
+    t.finish()
+    return clip
 
 
 def _read_shape(t: "_Table") -> Shape:
@@ -256,6 +281,8 @@ def _read_shape(t: "_Table") -> Shape:
     expression = t.string("expression", d.expression)
     view = t.vec("view", 4, d.view)
     color = t.vec("color", 4, d.color)
+    positive = t.vec("positive_color", 4, d.positive_color)
+    negative = t.vec("negative_color", 4, d.negative_color)
     if kind in ("line", "polyline", "circle"):
         integral = points if kind != "circle" else (center,)
         if any(v != int(v) for p in integral for v in p):
@@ -267,14 +294,15 @@ def _read_shape(t: "_Table") -> Shape:
         t.fail("points", f"at least {needed} points", f"{len(points)} points (count)")
     if kind == "polygon" and not is_simple(points):
         t.fail("points", "a simple polygon (its edges must not cross)", "a self-intersecting polygon (points)")
-    if kind == "curve":
+    if kind in ("curve", "partition"):
         try:
             parse(expression, allowed=("x", "y"))
         except ExpressionError as exc:
             raise SceneError(f"{t.ctx.where(t._path('expression'))}: {t._path('expression')}: {exc}") from None
         if view[2] <= view[0] or view[3] <= view[1]:
             t.fail("view", "[xmin, ymin, xmax, ymax] with xmax > xmin and ymax > ymin", list(view))
-    shape = Shape(kind, points, algorithm, fill, tuple(int(v) for v in center), radius, expression, view, color)
+    shape = Shape(kind, points, algorithm, fill, tuple(int(v) for v in center), radius, expression, view, color,
+                  positive, negative)
     t.finish()
     return shape
 

@@ -65,7 +65,8 @@ def main():
             "textured_mesh"], (256, 192), DOCS / "textures.png", columns=3)
     mosaic(["mirror_sky", "debug_faces", "dynamic_reflection", "solid_textures", "volume_box"], (256, 192),
            DOCS / "environment.png", columns=5)
-    mosaic(["lines_and_circles", "polygons_and_curves"], (384, 256), DOCS / "shapes.png", columns=2, zoom=2)
+    mosaic(["lines_and_circles", "polygons_and_curves", "clipping_partition"], (320, 240), DOCS / "shapes.png",
+           columns=3, zoom=2)
     playground_sheet(DOCS / "playground.png")
     glpipe_cli = [sys.executable, "-m", "glpipe"]
     subprocess.run([*glpipe_cli, "compare", "scenes/showcase.toml", "--size", "384x216", "-o", str(DOCS / "compare_showcase.png")])

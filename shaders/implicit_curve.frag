@@ -5,6 +5,8 @@
 uniform vec4 u_view;    // xmin, ymin, xmax, ymax: the curve coordinates the image covers
 uniform vec2 u_size;
 uniform vec4 u_color;
+uniform vec4 u_positive_color;  // PARTITION: the colours of F > 0 and F < 0
+uniform vec4 u_negative_color;
 out vec4 frag_color;
 
 float field(vec2 pixel_centre) {
@@ -20,8 +22,13 @@ void main() {
     bool on = s == 0.0
         || (c.x + 1.0 < u_size.x && s * sign(field(c + vec2(1.0, 0.0))) < 0.0)
         || (c.y + 1.0 < u_size.y && s * sign(field(c + vec2(0.0, 1.0))) < 0.0);
+#if PARTITION
+    // the seed's partition of the plane: F > 0, F < 0, and the curve F = 0 between them
+    frag_color = on ? u_color : (s > 0.0 ? u_positive_color : u_negative_color);
+#else
     if (!on) {
         discard;
     }
     frag_color = u_color;
+#endif
 }

@@ -65,3 +65,74 @@ def test_malformed_shapes_name_the_shape(tmp_path, text, fragment):
         glpipe.load_scene(tmp_path / "s.toml")
     message = str(info.value)
     assert "shapes[1]" in message and fragment in message, message
+
+
+CLIPPED = """
+lights = []
+[render]
+size = [64, 48]
+[clip]
+window = [10, 8, 50, 40]
+algorithm = "{algorithm}"
+[[shapes]]
+type = "polygon"
+points = [[0, 20], [30, 0], [60, 22], [40, 47.5], [5, 45]]
+color = [0.9, 0.7, 0.2, 1.0]
+[[shapes]]
+type = "line"
+points = [[0, 0], [63, 47]]
+color = [0.2, 1.0, 0.4, 1.0]
+"""
+
+
+def test_clipping_to_the_window(gpu):
+    sh = scene_from(CLIPPED.format(algorithm="sutherland-hodgman"))
+    cs = scene_from(CLIPPED.format(algorithm="cohen-sutherland"))
+    a, b = glpipe.render(sh, backend="cpu"), glpipe.render(cs, backend="cpu")
+    assert np.array_equal(a.color, b.color)  # both polygon clippers give the same polygon
+    drawn = a.color[..., :3].max(axis=2) > 0
+    rows, cols = np.nonzero(drawn)
+    # inside the window only: columns 10..49, window rows 8..39 (image rows are top first)
+    assert cols.min() >= 10 and cols.max() <= 49 and (48 - 1 - rows).min() >= 8 and (48 - 1 - rows).max() <= 39
+    g = gpu.render(sh)
+    assert compare(a.color, g.color, EXACT.replace(radius=1, channel=1, max_abs=1)).passed
+    # the polygon alone: clipped by Sutherland-Hodgman here, by the scissor there, the same pixels
+    polygon = scene_from(CLIPPED.format(algorithm="sutherland-hodgman").split("[[shapes]]\ntype = \"line\"")[0])
+    assert len(polygon.shapes) == 1
+    covered = lambda f: f.color[..., :3].max(axis=2) > 0  # (0.7 * 255 is a rounding tie: compare coverage)
+    assert np.array_equal(covered(glpipe.render(polygon, backend="cpu")), covered(gpu.render(polygon)))
+
+
+def test_partition_colours_follow_the_sign_of_F(gpu):
+    scene = scene_from("""
+lights = []
+[render]
+size = [40, 40]
+[[shapes]]
+type = "partition"
+expression = "x^2 + y^2 - 1"
+view = [-2.0, -2.0, 2.0, 2.0]
+color = [1.0, 1.0, 1.0, 1.0]
+positive_color = [1.0, 0.0, 0.0, 1.0]
+negative_color = [0.0, 0.0, 1.0, 1.0]
+""")
+    for frame in (gpu.render(scene), glpipe.render(scene, backend="cpu")):
+        img = frame.color
+        assert tuple(img[20, 20, :3]) == (0, 0, 255)     # F(0, 0) < 0
+        assert tuple(img[1, 1, :3]) == (255, 0, 0)        # a corner: F > 0
+        white = (img[..., :3] == 255).all(axis=2)
+        j, i = np.nonzero(white)
+        r = np.hypot((i + 0.5) / 10 - 2, (39 - j + 0.5) / 10 - 2)
+        assert white.sum() > 40 and np.abs(r - 1).max() < 0.15
+
+
+@pytest.mark.parametrize("text,fragment", [
+    ("window = [0.5, 0, 10, 10]", "whole pixels"),
+    ("window = [10, 0, 5, 10]", "xmax > xmin"),
+    ('window = [0, 0, 10, 10]\nalgorithm = "liang-barsky"', '"sutherland-hodgman" | "cohen-sutherland"'),
+])
+def test_bad_clip_window(tmp_path, text, fragment):
+    (tmp_path / "s.toml").write_text(f"[clip]\n{text}\n")
+    with pytest.raises(glpipe.SceneError) as info:
+        glpipe.load_scene(tmp_path / "s.toml")
+    assert "clip." in str(info.value) and fragment in str(info.value)

@@ -204,7 +204,7 @@ def render_scene(scene) -> Frame:
         for tri, x, y, order, pixel in passed:
             blend(framebuffer, pixel, order, shade(record, tri, x, y))
     # 2D shapes last, over everything, in their order (no depth test)
-    draw_shapes(scene.shapes, framebuffer.color, size)
+    draw_shapes(scene.shapes, framebuffer.color, size, scene.clip)
     # GL's rows start at the bottom; a Frame's row 0 is the top of the picture
     return Frame(framebuffer.color[::-1], fixed_to_depth(framebuffer.depth)[::-1], "cpu")
 

@@ -172,13 +172,15 @@ class GpuRenderer:
             self._shape_programs["shape"] = build_program(self.ctx, folder / "shape.vert", folder / "shape.frag")
         return self._shape_programs["shape"]
 
-    def curve_program(self, glsl: str):
+    def curve_program(self, glsl: str, partition: bool = False):
         """The implicit-curve program for one expression (GLSL text), compiled once."""
-        if glsl not in self._shape_programs:
+        key = (glsl, partition)
+        if key not in self._shape_programs:
             folder = shader_dir()
-            program = build_program(self.ctx, folder / "sky.vert", folder / "implicit_curve.frag", {"CURVE(x, y)": glsl})
-            self._shape_programs[glsl] = (program, self.ctx.vertex_array(program, []))
-        return self._shape_programs[glsl]
+            program = build_program(self.ctx, folder / "sky.vert", folder / "implicit_curve.frag",
+                                    {"CURVE(x, y)": glsl, "PARTITION": int(partition)})
+            self._shape_programs[key] = (program, self.ctx.vertex_array(program, []))
+        return self._shape_programs[key]
 
     def shape_draws(self, scene) -> list[Draw]:
         """The GPU counterparts of the scene's [[shapes]]: GL_LINES for lines, the reference's
@@ -187,11 +189,13 @@ class GpuRenderer:
         size = np.asarray(scene.size, dtype="f4")
         for shape in scene.shapes:
             color = np.asarray(shape.color, dtype="f4")
-            if shape.type in ("circle", "curve"):
+            if shape.type in ("circle", "curve", "partition"):
                 text = circle_expression(shape) if shape.type == "circle" else shape.expression
                 view = pixel_index_view(scene.size) if shape.type == "circle" else shape.view
-                program, vao = self.curve_program(parse(text, allowed=("x", "y")).glsl)
-                values = {"u_view": np.asarray(view, dtype="f4"), "u_size": size, "u_color": color}
+                program, vao = self.curve_program(parse(text, allowed=("x", "y")).glsl, shape.type == "partition")
+                values = {"u_view": np.asarray(view, dtype="f4"), "u_size": size, "u_color": color,
+                          "u_positive_color": np.asarray(shape.positive_color, "f4"),
+                          "u_negative_color": np.asarray(shape.negative_color, "f4")}
                 draws.append(Draw(program, vao, _uniform_bytes(program, values), [], False, 0x0004, 3))
                 continue
             program = self.shape_program()
@@ -344,11 +348,16 @@ class GpuRenderer:
             ctx.disable(moderngl.BLEND)
             fbo.depth_mask = True
         if shapes:
-            # 2D shapes last, over everything, in their order: no depth test, no culling
+            # 2D shapes last, over everything, in their order: no depth test, no culling; the
+            # [clip] window is the scissor, GL's own clipping to a rectangle
             ctx.enable_only(0)
             fbo.depth_mask = False
+            window = scene.clip.window
+            if window is not None:
+                ctx.scissor = (window[0], window[1], window[2] - window[0], window[3] - window[1])
             for draw in shapes:
                 self._draw(draw)
+            ctx.scissor = None
             fbo.depth_mask = True
         # sampler objects override a texture's own state: leave none bound for other code
         ctx.clear_samplers(0, ENVIRONMENT_UNIT + 1)
