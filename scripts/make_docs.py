@@ -65,7 +65,7 @@ def main():
             "textured_mesh"], (256, 192), DOCS / "textures.png", columns=3)
     mosaic(["mirror_sky", "debug_faces", "dynamic_reflection", "solid_textures", "volume_box"], (256, 192),
            DOCS / "environment.png", columns=5)
-    mosaic(["lines_and_circles", "polygons_and_curves", "clipping_partition"], (320, 240), DOCS / "shapes.png",
+    mosaic(["lines_and_circles", "polygons_and_curves", "clipping_partition"], (384, 256), DOCS / "shapes.png",
            columns=3, zoom=2)
     playground_sheet(DOCS / "playground.png")
     glpipe_cli = [sys.executable, "-m", "glpipe"]
