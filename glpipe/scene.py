@@ -97,7 +97,7 @@ class Material:
         return self.opacity < 1.0
 
 
-SHAPE_TYPES = ("line", "polyline", "polygon", "circle", "curve", "partition")
+SHAPE_TYPES = ("line", "polyline", "polygon", "circle", "curve", "partition", "explicit", "parametric")
 CLIP_ALGORITHMS = ("sutherland-hodgman", "cohen-sutherland")
 LINE_ALGORITHMS = ("bresenham", "dda")
 FILL_RULES = ("even-odd", "non-zero")
@@ -119,6 +119,10 @@ class Shape:
     expression: str = ""
     view: tuple[float, float, float, float] = (-1.0, -1.0, 1.0, 1.0)
     color: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    # parametric: x(t), y(t) over t_range
+    expression_x: str = ""
+    expression_y: str = ""
+    t_range: tuple[float, float] = (0.0, 1.0)
     # partition: the colours of F > 0 and F < 0 (F = 0 takes ``color``)
     positive_color: tuple[float, float, float, float] = (0.85, 0.45, 0.25, 1.0)
     negative_color: tuple[float, float, float, float] = (0.2, 0.4, 0.8, 1.0)
@@ -283,6 +287,9 @@ def _read_shape(t: "_Table") -> Shape:
     color = t.vec("color", 4, d.color)
     positive = t.vec("positive_color", 4, d.positive_color)
     negative = t.vec("negative_color", 4, d.negative_color)
+    expression_x = t.string("expression_x", d.expression_x)
+    expression_y = t.string("expression_y", d.expression_y)
+    t_range = t.vec("t_range", 2, d.t_range)
     if kind in ("line", "polyline", "circle"):
         integral = points if kind != "circle" else (center,)
         if any(v != int(v) for p in integral for v in p):
@@ -294,15 +301,20 @@ def _read_shape(t: "_Table") -> Shape:
         t.fail("points", f"at least {needed} points", f"{len(points)} points (count)")
     if kind == "polygon" and not is_simple(points):
         t.fail("points", "a simple polygon (its edges must not cross)", "a self-intersecting polygon (points)")
-    if kind in ("curve", "partition"):
+    checks = {"curve": [("expression", ("x", "y"))], "partition": [("expression", ("x", "y"))],
+              "explicit": [("expression", ("x",))], "parametric": [("expression_x", ("t",)), ("expression_y", ("t",))]}
+    for key, names in checks.get(kind, []):
         try:
-            parse(expression, allowed=("x", "y"))
+            parse({"expression": expression, "expression_x": expression_x, "expression_y": expression_y}[key], allowed=names)
         except ExpressionError as exc:
-            raise SceneError(f"{t.ctx.where(t._path('expression'))}: {t._path('expression')}: {exc}") from None
+            raise SceneError(f"{t.ctx.where(t._path(key))}: {t._path(key)}: {exc}") from None
+    if kind == "parametric" and t_range[1] <= t_range[0]:
+        t.fail("t_range", "[t0, t1] with t1 > t0", list(t_range))
+    if kind in ("curve", "partition", "explicit", "parametric"):
         if view[2] <= view[0] or view[3] <= view[1]:
             t.fail("view", "[xmin, ymin, xmax, ymax] with xmax > xmin and ymax > ymin", list(view))
     shape = Shape(kind, points, algorithm, fill, tuple(int(v) for v in center), radius, expression, view, color,
-                  positive, negative)
+                  expression_x, expression_y, t_range, positive, negative)
     t.finish()
     return shape
 

@@ -58,6 +58,9 @@ def test_bresenham_pixels_in_the_scene():
     ('type = "curve"\nexpression = "__import__(1)"', "unknown function"),
     ('type = "spline"', '"line" | "polyline"'),
     ('points = [[0, 0], [1, 1]]', "shape type"),
+    ('type = "explicit"\nexpression = "y + 1"', "unknown name 'y'"),
+    ('type = "parametric"\nexpression_x = "cos(t)"\nexpression_y = "sin(x)"', "shapes[1].expression_y"),
+    ('type = "parametric"\nexpression_x = "t"\nexpression_y = "t"\nt_range = [1.0, 0.0]', "t1 > t0"),
 ])
 def test_malformed_shapes_name_the_shape(tmp_path, text, fragment):
     (tmp_path / "s.toml").write_text(f"[[shapes]]\ntype = \"circle\"\n[[shapes]]\n{text}\n")
@@ -136,3 +139,32 @@ def test_bad_clip_window(tmp_path, text, fragment):
     with pytest.raises(glpipe.SceneError) as info:
         glpipe.load_scene(tmp_path / "s.toml")
     assert "clip." in str(info.value) and fragment in str(info.value)
+
+
+def test_explicit_and_parametric_shapes_follow_their_formulas():
+    scene = scene_from("""
+lights = []
+[render]
+size = [64, 64]
+[[shapes]]
+type = "explicit"
+expression = "0.5 * x"
+view = [-2.0, -2.0, 2.0, 2.0]
+[[shapes]]
+type = "parametric"
+expression_x = "1.5 * cos(t)"
+expression_y = "1.5 * sin(t)"
+t_range = [0.0, 6.2832]
+view = [-2.0, -2.0, 2.0, 2.0]
+color = [1.0, 0.0, 0.0, 1.0]
+""")
+    img = glpipe.render(scene, backend="cpu").color
+    white = (img[..., :3] == 255).all(axis=2)
+    red = (img[..., 0] == 255) & (img[..., 1] == 0)
+    j, i = np.nonzero(white)
+    x, y = (i + 0.5) / 16 - 2, (63 - j + 0.5) / 16 - 2
+    # a pixel per column on y = x / 2 (where the circle, drawn after, crosses it, the circle's)
+    assert (white | red).any(axis=0).sum() == 64 and np.abs(y - 0.5 * x).max() < 2 / 16
+    j, i = np.nonzero(red)
+    r = np.hypot((i + 0.5) / 16 - 2, (63 - j + 0.5) / 16 - 2)
+    assert red.sum() > 60 and np.abs(r - 1.5).max() < 1.5 / 16

@@ -9,12 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..expressions import Expression
-
-
-def _to_pixels(x, y, view, size):
-    xmin, ymin, xmax, ymax = view
-    width, height = size
-    return (np.asarray(x) - xmin) / (xmax - xmin) * width, (np.asarray(y) - ymin) / (ymax - ymin) * height
+from ..shapes import explicit_points, parametric_points
 
 
 def _from_pixels(px, py, view, size):
@@ -31,42 +26,30 @@ def _mark(mask, px, py):
 
 
 def explicit(f: Expression, view, size) -> np.ndarray:
-    """y = f(x) without gaps: one sample per pixel column where the slope is gentle, and where it
-    is steep, the column is filled between the curve's heights at the column's two edges (so the
-    curve steps along its local major axis, as a line does)."""
+    """y = f(x) without gaps: each pixel column is filled between the curve's heights at the
+    column's two edges, so where the curve is steep it steps along its local major axis, as a
+    line does, and where it is gentle it takes one pixel per column."""
     width, height = size
     mask = np.zeros((height, width), dtype=bool)
-    edges_px = np.arange(width + 1, dtype=np.float64)
-    edges_x, _ = _from_pixels(edges_px, 0, view, size)
-    _, y_px = _to_pixels(edges_x, f.evaluate(x=edges_x), view, size)
+    y_px = explicit_points(f, view, size)[:, 1]
     for i in range(width):
         a, b = y_px[i], y_px[i + 1]
         if not (np.isfinite(a) and np.isfinite(b)):
             continue
-        low, high = min(a, b), max(a, b)
-        j0, j1 = int(np.floor(low)), int(np.floor(high))
-        j0, j1 = max(j0, 0), min(j1, height - 1)
+        j0, j1 = max(int(np.floor(min(a, b))), 0), min(int(np.floor(max(a, b))), height - 1)
         if j0 <= j1:
             mask[j0:j1 + 1, i] = True
     return mask
 
 
 def parametric(x: Expression, y: Expression, t_range, view, size, max_step: float = 0.5) -> np.ndarray:
-    """(x(t), y(t)) for t in [t0, t1], with adaptive steps: an interval whose ends land more than
-    ``max_step`` pixels apart is halved until they do not, so the curve has no gaps where it is
-    fast and no wasted samples where it is slow."""
+    """(x(t), y(t)) for t in [t0, t1]: the pixels of adaptively spaced samples (no two more than
+    ``max_step`` pixels apart), so the curve has no gaps where it is fast and no wasted samples
+    where it is slow."""
     width, height = size
     mask = np.zeros((height, width), dtype=bool)
-    t = np.linspace(t_range[0], t_range[1], 65)
-    for _ in range(24):
-        px, py = _to_pixels(x.evaluate(t=t), y.evaluate(t=t), view, size)
-        gaps = np.hypot(np.diff(px), np.diff(py))
-        split = ~(gaps <= max_step) & np.isfinite(gaps)
-        if not split.any():
-            break
-        t = np.sort(np.concatenate([t, 0.5 * (t[:-1][split] + t[1:][split])]))
-    px, py = _to_pixels(x.evaluate(t=t), y.evaluate(t=t), view, size)
-    _mark(mask, px, py)
+    points = parametric_points(x, y, t_range, view, size, max_step)
+    _mark(mask, points[:, 0], points[:, 1])
     return mask
 
 

@@ -45,6 +45,11 @@ def shape_mask(shape, size, clip=None) -> np.ndarray:
         return polygons.scanline_fill(np.array(points, dtype=np.float64), size, shape.fill)
     if shape.type == "circle":
         mask = lines.plot(lines.midpoint_circle(*shape.center, shape.radius), size)
+    elif shape.type == "explicit":
+        mask = curves.explicit(parse(shape.expression, allowed=("x",)), shape.view, size)
+    elif shape.type == "parametric":
+        mask = curves.parametric(parse(shape.expression_x, allowed=("t",)), parse(shape.expression_y, allowed=("t",)),
+                                 shape.t_range, shape.view, size)
     else:
         mask = curves.implicit(parse(shape.expression, allowed=("x", "y")), shape.view, size)
     # a curve has no geometry to cut: the window keeps its pixels inside

@@ -17,7 +17,7 @@ from ..lighting import light_arrays, material_terms
 from ..environment import cubemap_from_frames, face_scenes, load_cubemap, load_volume
 from ..expressions import parse
 from ..scene import SOLID_TEXTURES
-from ..shapes import circle_expression, pixel_index_view
+from ..shapes import circle_expression, explicit_points, parametric_points, pixel_index_view
 from ..triangulate import triangulate_ear_clipping
 from ..order import draw_order
 from ..textures import load_texture
@@ -200,6 +200,18 @@ class GpuRenderer:
                 continue
             program = self.shape_program()
             points = np.asarray(shape.points, dtype="f4")
+            if shape.type in ("explicit", "parametric"):
+                # the curve's samples (the reference's own) joined by GL_LINE_STRIP
+                if shape.type == "explicit":
+                    samples = explicit_points(parse(shape.expression, allowed=("x",)), shape.view, scene.size)
+                else:
+                    samples = parametric_points(parse(shape.expression_x, allowed=("t",)),
+                                                parse(shape.expression_y, allowed=("t",)), shape.t_range, shape.view, scene.size)
+                samples = samples[np.isfinite(samples).all(axis=1)].astype("f4")
+                vao = self.ctx.vertex_array(program, [(self.ctx.buffer(np.ascontiguousarray(samples).tobytes()), "2f", "a_pixel")])
+                draws.append(Draw(program, vao, _uniform_bytes(program, {"u_size": size, "u_color": color}), [], False,
+                                  0x0003, len(samples)))  # GL_LINE_STRIP
+                continue
             if shape.type == "polygon":
                 vertices, mode = points[triangulate_ear_clipping(points)].reshape(-1, 2), 0x0004  # GL_TRIANGLES
             else:
