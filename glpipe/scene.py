@@ -36,6 +36,8 @@ class RenderSettings:
     cull: str = "back"
     # false: every varying is interpolated screen-space affine (GLSL noperspective)
     perspective_correct: bool = True
+    # "bsp": the painter's algorithm over a BSP tree, depth test off (glpipe/painter.py)
+    hidden_surface: str = "zbuffer"
 
 
 @dataclass(frozen=True)
@@ -358,6 +360,7 @@ def _read_render(t: "_Table") -> RenderSettings:
         shading=t.choice("shading", SHADING_MODES, d.shading),
         cull=t.choice("cull", CULL_MODES, d.cull),
         perspective_correct=t.boolean("perspective_correct", d.perspective_correct),
+        hidden_surface=t.choice("hidden_surface", ("zbuffer", "bsp"), d.hidden_surface),
     )
     t.finish()
     return r

@@ -46,3 +46,20 @@ class VisibilityBuffer:
         drawn = np.flatnonzero(self.key != EMPTY)
         key = self.key[drawn]
         return drawn, (key & PRIMITIVE_MASK).astype(np.int64), (key >> np.uint64(PRIMITIVE_BITS)).astype(np.uint32)
+
+
+class PainterBuffer:
+    """With the depth test off (the painter's algorithm), the last fragment drawn wins a pixel
+    and depth is not written (spec 17.3.4: no depth write without the depth test)."""
+
+    def __init__(self, size):
+        width, height = size
+        self.size = size
+        self.last = np.full(width * height, -1, dtype=np.int64)
+
+    def depth_test(self, state, pixel: np.ndarray, depth_fixed: np.ndarray, primitive: np.ndarray) -> None:
+        np.maximum.at(self.last, pixel, primitive)
+
+    def winners(self):
+        drawn = np.flatnonzero(self.last >= 0)
+        return drawn, self.last[drawn], np.full(len(drawn), DEPTH_MAX, dtype=np.uint32)

@@ -13,14 +13,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import camera
+from .. import camera, painter
 from ..frame import Frame
 from ..lighting import light_arrays, material_terms
 from ..environment import cubemap_from_frames, face_scenes, load_cubemap, load_volume
 from ..order import draw_order
 from ..textures import load_texture
 from . import assembly, clipping, interpolation, raster
-from .fragment_ops import VisibilityBuffer
+from .fragment_ops import PainterBuffer, VisibilityBuffer
 from .programs import MeshUniforms, mesh_fragment_shader, mesh_vertex_shader, sky_fragment_shader
 from .shapes import draw_shapes
 from .state import Framebuffer, GLState, RasterState, Viewport, depth_to_fixed, fixed_to_depth, float_to_unorm8
@@ -165,24 +165,39 @@ def render_scene(scene) -> Frame:
     def opaque_test(pixel, depth, primitive, record, frags):
         vis.depth_test(state.depth, pixel, depth, primitive)
 
-    for index in draw_order(scene):
+    def uniforms_of(index):
         obj = scene.objects[index]
-        shading = scene.shading_of(obj)
         model, mvp, normal = camera.object_matrices(obj, view, projection)
         m = obj.material
-        mesh = obj.load_mesh()
         uniforms = MeshUniforms(mvp, model, normal, eye, lights, material_terms(lights, m), m.shininess,
                                 np.asarray(m.uv_scale, dtype=np.float32), m.opacity, m.bump_scale, **_samplers(m),
                                 solid=m.solid_texture, solid_scale=m.solid_scale, reflectivity=m.reflectivity)
         if m.volume is not None:
             uniforms.volume = load_volume(m.volume)
-            uniforms.volume_min, uniforms.volume_size = mesh.box
+            uniforms.volume_min, uniforms.volume_size = obj.load_mesh().box
         if m.environment == "scene":
             # the dynamic cube map: six views from the object's centre, by this same renderer
             uniforms.environment = cubemap_from_frames([render_scene(face) for face in face_scenes(scene, index)])
         else:
             uniforms.environment = environment
-        attributes, faces = mesh_attributes(mesh, shading, tangents=m.bump_map is not None)
+        return uniforms
+
+    if scene.render.hidden_surface == "bsp":
+        # the painter's algorithm: the BSP tree's runs back to front, the depth test off
+        vis = PainterBuffer(size)
+        for run in painter.runs(scene):
+            shading = scene.shading_of(scene.objects[run.object_index])
+            faces = np.arange(len(run.attributes)).reshape(-1, 3)
+            record = draw(state, shading, painter.run_attributes(run, shading), faces, uniforms_of(run.object_index),
+                          first, opaque_test)
+            opaque_records.append(record)
+            first += len(record.triangles)
+    for index in draw_order(scene) if scene.render.hidden_surface == "zbuffer" else ():
+        obj = scene.objects[index]
+        shading = scene.shading_of(obj)
+        m = obj.material
+        uniforms = uniforms_of(index)
+        attributes, faces = mesh_attributes(obj.load_mesh(), shading, tangents=m.bump_map is not None)
         if not m.transparent:
             record = draw(state, shading, attributes, faces, uniforms, first, opaque_test)
             opaque_records.append(record)

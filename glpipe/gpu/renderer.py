@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import camera
+from .. import camera, painter
 from ..errors import ContextError
 from ..frame import Frame
 from ..lighting import light_arrays, material_terms
@@ -267,7 +267,9 @@ class GpuRenderer:
         eye = np.asarray(scene.camera.eye, dtype="f4")
         environment = None if scene.environment.cubemap is None else load_cubemap(scene.environment.cubemap)
         draws = []
-        for index in draw_order(scene):
+        parts = {}
+        bsp_mode = scene.render.hidden_surface == "bsp"
+        for index in (range(len(scene.objects)) if bsp_mode else draw_order(scene)):
             obj = scene.objects[index]
             m = obj.material
             mesh = obj.load_mesh()
@@ -310,8 +312,17 @@ class GpuRenderer:
                     cube = self.cube_texture(environment)
                 values["u_environment"] = np.int32(ENVIRONMENT_UNIT)
                 textures.append((ENVIRONMENT_UNIT, cube, None))
-            draws.append(Draw(program, self.vertex_array(mesh, key), _uniform_bytes(program, values),
-                              textures, m.transparent))
+            parts[index] = (key, program, _uniform_bytes(program, values), textures)
+            if not bsp_mode:
+                draws.append(Draw(program, self.vertex_array(mesh, key), parts[index][2], textures, m.transparent))
+        if bsp_mode:
+            # the painter's algorithm: the BSP tree's runs back to front (drawn with the depth test off)
+            for run in painter.runs(scene):
+                key, program, uniforms, textures = parts[run.object_index]
+                attributes = painter.run_attributes(run, key.shading)
+                content = [(self.ctx.buffer(np.ascontiguousarray(a, "f4").tobytes()), ATTRIBUTE_FORMATS[name], name)
+                           for name, a in attributes.items() if name in program]
+                draws.append(Draw(program, self.ctx.vertex_array(program, content), uniforms, textures, False))
         sky = None
         if environment is not None and scene.environment.background:
             program, vao = self.sky_program()
@@ -342,7 +353,9 @@ class GpuRenderer:
             self._draw(sky, vertices=3)
             fbo.depth_mask = True
         culling = scene.render.cull != "none"
-        ctx.enable_only(moderngl.DEPTH_TEST | (moderngl.CULL_FACE if culling else 0))
+        # the painter's algorithm draws with the depth test off: the order decides
+        depth_test = moderngl.DEPTH_TEST if scene.render.hidden_surface == "zbuffer" else 0
+        ctx.enable_only(depth_test | (moderngl.CULL_FACE if culling else 0))
         ctx.depth_func = "<"
         ctx.front_face = "ccw"
         if culling:
