@@ -38,6 +38,9 @@ class RenderSettings:
     perspective_correct: bool = True
     # "bsp": the painter's algorithm over a BSP tree, depth test off (glpipe/painter.py)
     hidden_surface: str = "zbuffer"
+    # "abuffer": transparent fragments resolved per pixel in depth order (CPU: an A-buffer, GPU:
+    # depth peeling), instead of objects sorted back to front
+    transparency: str = "sorted"
 
 
 @dataclass(frozen=True)
@@ -361,6 +364,7 @@ def _read_render(t: "_Table") -> RenderSettings:
         cull=t.choice("cull", CULL_MODES, d.cull),
         perspective_correct=t.boolean("perspective_correct", d.perspective_correct),
         hidden_surface=t.choice("hidden_surface", ("zbuffer", "bsp"), d.hidden_surface),
+        transparency=t.choice("transparency", ("sorted", "abuffer"), d.transparency),
     )
     t.finish()
     return r

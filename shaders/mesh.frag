@@ -19,7 +19,16 @@ uniform vec3 u_volume_size;
 uniform samplerCube u_environment; // what a reflective surface mirrors
 uniform float u_reflectivity;
 
+#if PEEL
+// depth peeling (transparency = "abuffer"): each pass keeps, per pixel, the nearest fragment
+// behind the layer peeled before it and in front of the opaque surface
+uniform sampler2D u_opaque_depth;   // float window z of the opaque surface (1 where none)
+uniform sampler2D u_peeled_depth;   // float window z of the previous layer (-1 before the first)
+layout(location = 0) out vec4 frag_color;
+layout(location = 1) out float peel_depth;
+#else
 out vec4 frag_color;
+#endif
 
 #if HAS_BUMP
 // The normal tilted against the height gradient, in the tangent frame (T along +u, B along +v):
@@ -36,6 +45,13 @@ vec3 bumped(vec3 N, vec4 tangent, vec2 uv) {
 #endif
 
 void main() {
+#if PEEL
+    ivec2 pixel = ivec2(gl_FragCoord.xy);
+    if (gl_FragCoord.z >= texelFetch(u_opaque_depth, pixel, 0).r || gl_FragCoord.z <= texelFetch(u_peeled_depth, pixel, 0).r) {
+        discard;
+    }
+    peel_depth = gl_FragCoord.z;
+#endif
     vec3 diffuse, specular;
 #if defined(SHADING_PHONG)
     vec3 N = normalize(v_world_normal);

@@ -36,3 +36,22 @@ def test_order_independent_and_hidden_fragments_skipped():
     buffer = ABuffer((1, 1))
     buffer.add([0, 0], [0.9, 0.95], [[1, 1, 1, 1.0], [1, 0, 1, 0.5]])
     assert np.allclose(buffer.resolve(np.array([[0.1, 0.2, 0.3]]), np.array([0.5])), [[0.1, 0.2, 0.3]])
+
+
+def test_abuffer_scene_resolves_interpenetrating_glass():
+    """Where panes cut through each other, sorting whole objects is wrong and the A-buffer is not:
+    the two modes differ there, and the A-buffer does not care in which order objects come."""
+    import dataclasses
+
+    import glpipe
+    from conftest import SCENES
+
+    scene = glpipe.load_scene(SCENES / "abuffer.toml")
+    sorted_mode = dataclasses.replace(scene, render=dataclasses.replace(scene.render, transparency="sorted"))
+    reordered = dataclasses.replace(scene, objects=(scene.objects[0],) + tuple(reversed(scene.objects[1:])))
+    for backend in ("gpu", "cpu"):
+        a = glpipe.render(scene, backend=backend).color.astype(int)
+        s = glpipe.render(sorted_mode, backend=backend).color.astype(int)
+        r = glpipe.render(reordered, backend=backend).color.astype(int)
+        assert (np.abs(a - s).max(axis=2) > 8).mean() > 0.03, backend
+        assert np.abs(a - r).max() <= 1, backend

@@ -54,8 +54,8 @@ def draw(state: GLState, shading: str, attributes: dict, faces: np.ndarray, unif
          first_primitive: int, depth_test) -> DrawRecord:
     """glDrawElements(GL_TRIANGLES, ...) with a mesh program, up to and including the depth test.
 
-    ``depth_test(pixel, depth_fixed, primitive, record, frags)`` is the per-fragment operation
-    that receives every fragment (the visibility buffer for opaque draws).
+    ``depth_test(pixel, depth_fixed, primitive, record, frags, z)`` is the per-fragment operation
+    that receives every fragment (the visibility buffer for opaque draws); z is the float depth.
     """
     size = (state.viewport.width, state.viewport.height)
     # 1. vertex shader (spec 11.1): gl_Position and the varyings of every vertex
@@ -81,7 +81,7 @@ def draw(state: GLState, shading: str, attributes: dict, faces: np.ndarray, unif
     depth_plane = raster.planes(tris.window, tris.window[..., 2:3])
     for frags in raster.rasterize(tris, size):
         z = raster.evaluate_planes(depth_plane, frags.triangle, frags.x, frags.y)[:, 0]
-        depth_test(frags.y * width + frags.x, depth_to_fixed(z), frags.triangle + first_primitive, record, frags)
+        depth_test(frags.y * width + frags.x, depth_to_fixed(z), frags.triangle + first_primitive, record, frags, z)
     return record
 
 
@@ -136,6 +136,33 @@ def blend(framebuffer: Framebuffer, pixel: np.ndarray, order: np.ndarray, rgba: 
         color[p] = float_to_unorm8(out)
 
 
+MAX_LAYERS = 8  # the GPU peels at most this many layers of transparent fragments per pixel
+
+
+def resolve_abuffer(framebuffer: Framebuffer, layers: list) -> None:
+    """The A-buffer (glpipe/cpu/abuffer.py) resolved as the GPU's depth peeling resolves it.
+
+    Per pixel the fragments are taken nearest first; a fragment at exactly the depth of the one
+    taken before it is skipped (peeling keeps one fragment per depth: the first drawn); at most
+    MAX_LAYERS are kept. Each is stored as 8 bits (a layer texture) and blended over the image
+    farthest first, with the framebuffer's 8-bit results in between.
+    """
+    pixel = np.concatenate([l[0] for l in layers])
+    z = np.concatenate([l[1] for l in layers]).astype(np.float32)
+    order = np.concatenate([l[2] for l in layers])
+    rgba = np.concatenate([l[3] for l in layers])
+    sort = np.lexsort((order, z, pixel))
+    pixel, z, rgba = pixel[sort], z[sort], rgba[sort]
+    new_pixel = np.r_[True, pixel[1:] != pixel[:-1]]
+    keep = new_pixel | np.r_[True, z[1:] != z[:-1]]
+    pixel, rgba = pixel[keep], rgba[keep]
+    new_pixel = np.r_[True, pixel[1:] != pixel[:-1]] if len(pixel) else np.zeros(0, bool)
+    rank = np.arange(len(pixel)) - np.maximum.accumulate(np.where(new_pixel, np.arange(len(pixel)), 0))
+    near = rank < MAX_LAYERS
+    stored = float_to_unorm8(rgba[near]).astype(np.float32) / np.float32(255.0)
+    blend(framebuffer, pixel[near], -rank[near], stored)
+
+
 def _samplers(material) -> dict:
     made = {}
     for key in ("texture", "specular_map", "bump_map"):
@@ -162,7 +189,7 @@ def render_scene(scene) -> Frame:
     eye = np.asarray(scene.camera.eye, dtype=np.float32)
     opaque_records, transparent, first = [], [], 0
 
-    def opaque_test(pixel, depth, primitive, record, frags):
+    def opaque_test(pixel, depth, primitive, record, frags, z):
         vis.depth_test(state.depth, pixel, depth, primitive)
 
     def uniforms_of(index):
@@ -207,17 +234,26 @@ def render_scene(scene) -> Frame:
     resolve(vis, opaque_records, framebuffer)
 
     depth_buffer = framebuffer.depth.reshape(-1)
+    layers = []  # transparency = "abuffer": every transparent fragment, (pixel, z, order, rgba)
+    submitted = 0
     for shading, attributes, faces, uniforms in transparent:
         # depth-tested against what is drawn, without writing depth (glDepthMask(GL_FALSE))
         passed = []
 
-        def transparent_test(pixel, depth, primitive, record, frags):
+        def transparent_test(pixel, depth, primitive, record, frags, z):
             keep = depth < depth_buffer[pixel]
-            passed.append((frags.triangle[keep], frags.x[keep], frags.y[keep], primitive[keep], pixel[keep]))
+            passed.append((frags.triangle[keep], frags.x[keep], frags.y[keep], primitive[keep], pixel[keep], z[keep]))
 
         record = draw(state, shading, attributes, faces, uniforms, 0, transparent_test)
-        for tri, x, y, order, pixel in passed:
-            blend(framebuffer, pixel, order, shade(record, tri, x, y))
+        for tri, x, y, order, pixel, z in passed:
+            rgba = shade(record, tri, x, y)
+            if scene.render.transparency == "abuffer":
+                layers.append((pixel, z, order + submitted, rgba))
+            else:
+                blend(framebuffer, pixel, order, rgba)
+        submitted += len(record.triangles)
+    if layers:
+        resolve_abuffer(framebuffer, layers)
     # 2D shapes last, over everything, in their order (no depth test)
     draw_shapes(scene.shapes, framebuffer.color, size, scene.clip)
     # GL's rows start at the bottom; a Frame's row 0 is the top of the picture

@@ -27,7 +27,8 @@ from .program import build_program, shader_dir
 SHADING_DEFINES = {"flat": "SHADING_FLAT", "gouraud": "SHADING_GOURAUD", "phong": "SHADING_PHONG"}
 PREPARED_SCENES = 16
 TEXTURE_UNITS = {"texture": 0, "specular_map": 1, "bump_map": 2}
-VOLUME_UNIT, ENVIRONMENT_UNIT = 3, 4
+VOLUME_UNIT, ENVIRONMENT_UNIT, OPAQUE_DEPTH_UNIT, PEELED_DEPTH_UNIT = 3, 4, 5, 6
+MAX_LAYERS = 8  # depth-peeling passes at most (the reference keeps as many layers)
 SOLID_IDS = {name: k + 1 for k, name in enumerate(SOLID_TEXTURES)}  # the SOLID_* values of solid.glsl
 GL_TEXTURE_CUBE_MAP_SEAMLESS = 0x884F
 ATTRIBUTE_FORMATS = {"a_position": "3f", "a_normal": "3f", "a_centroid": "3f", "a_uv": "2f", "a_tangent": "4f"}
@@ -51,6 +52,7 @@ class ProgramKey:
     solid: int = 0
     volume: bool = False
     reflection: bool = False
+    peel: bool = False
 
     def defines(self) -> dict:
         return {SHADING_DEFINES[self.shading]: 1, "LIGHT_COUNT": self.light_count,
@@ -58,7 +60,7 @@ class ProgramKey:
                 "BLINN": "true" if self.blinn else "false", "HAS_TEXTURE": int(self.texture),
                 "HAS_SPECULAR_MAP": int(self.specular_map), "HAS_BUMP": int(self.bump),
                 "PERSPECTIVE_CORRECT": int(self.perspective), "SOLID": self.solid,
-                "HAS_VOLUME": int(self.volume), "HAS_REFLECTION": int(self.reflection)}
+                "HAS_VOLUME": int(self.volume), "HAS_REFLECTION": int(self.reflection), "PEEL": int(self.peel)}
 
 
 @dataclass
@@ -70,6 +72,7 @@ class Draw:
     transparent: bool
     mode: int = 0x0004    # GL_TRIANGLES
     vertices: int = -1
+    peel: bool = False    # drawn by the depth-peeling passes (transparency = "abuffer")
 
 
 class GpuRenderer:
@@ -274,10 +277,11 @@ class GpuRenderer:
             m = obj.material
             mesh = obj.load_mesh()
             reflects = m.reflectivity > 0 and (m.environment == "scene" or environment is not None)
+            peel = m.transparent and scene.render.transparency == "abuffer"
             key = ProgramKey(scene.shading_of(obj), lights.count, lights.point_mask, lights.attenuation, lights.blinn,
                              m.texture is not None, m.specular_map is not None, m.bump_map is not None,
                              scene.render.perspective_correct, SOLID_IDS.get(m.solid_texture, 0), m.volume is not None,
-                             reflects)
+                             reflects, peel)
             program = self.program(key)
             model, mvp, normal = camera.object_matrices(obj, view, projection)
             terms = material_terms(lights, m)
@@ -313,8 +317,13 @@ class GpuRenderer:
                 values["u_environment"] = np.int32(ENVIRONMENT_UNIT)
                 textures.append((ENVIRONMENT_UNIT, cube, None))
             parts[index] = (key, program, _uniform_bytes(program, values), textures)
+            if peel:
+                values["u_opaque_depth"], values["u_peeled_depth"] = np.int32(OPAQUE_DEPTH_UNIT), np.int32(PEELED_DEPTH_UNIT)
+                parts[index] = (key, program, _uniform_bytes(program, values), textures)
             if not bsp_mode:
-                draws.append(Draw(program, self.vertex_array(mesh, key), parts[index][2], textures, m.transparent))
+                draw = Draw(program, self.vertex_array(mesh, key), parts[index][2], textures, m.transparent and not peel)
+                draw.peel = peel
+                draws.append(draw)
         if bsp_mode:
             # the painter's algorithm: the BSP tree's runs back to front (drawn with the depth test off)
             for run in painter.runs(scene):
@@ -362,6 +371,8 @@ class GpuRenderer:
             ctx.cull_face = scene.render.cull
         blending = False
         for draw in draws:
+            if draw.peel:
+                continue
             if draw.transparent and not blending:
                 # transparent objects, back to front: blended, depth-tested, not writing depth
                 ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA)
@@ -372,6 +383,9 @@ class GpuRenderer:
         if blending:
             ctx.disable(moderngl.BLEND)
             fbo.depth_mask = True
+        peeled = [d for d in draws if d.peel]
+        if peeled:
+            self._depth_peel(peeled, fbo, size, culling)
         if shapes:
             # 2D shapes last, over everything, in their order: no depth test, no culling; the
             # [clip] window is the scissor, GL's own clipping to a rectangle
@@ -392,6 +406,81 @@ class GpuRenderer:
                               dtype=np.float32).reshape(height, width)
         # GL's rows start at the bottom; a Frame's row 0 is the top of the picture
         return Frame(color[::-1], depth[::-1], "gpu")
+
+    def _depth_peel(self, draws, fbo, size, culling) -> None:
+        """Transparency as an A-buffer: peel the transparent fragments layer by layer, nearest
+        first (each pass keeps the nearest fragment behind the previous layer and in front of the
+        opaque surface), then blend the layers over the image farthest first."""
+        import moderngl
+
+        ctx = self.ctx
+        width, height = size
+        opaque = np.frombuffer(fbo.read(components=1, attachment=-1, alignment=1, dtype="f4"), dtype=np.float32)
+        textures = self._peel_textures(size)
+        textures["opaque"].write(opaque.tobytes())
+        textures["none"].use(location=PEELED_DEPTH_UNIT)
+        textures["opaque"].use(location=OPAQUE_DEPTH_UNIT)
+        layers = []
+        for k in range(MAX_LAYERS):
+            layer, target = textures["layers"][k], textures["targets"][k]
+            target.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+            # then the layer's depth output alone, to beyond every z: "nothing here" for the next pass
+            textures["clear_depth"][k % 2].clear(2.0, 2.0, 2.0, 2.0)
+            target.use()
+            ctx.viewport = (0, 0, width, height)
+            ctx.enable_only(moderngl.DEPTH_TEST | (moderngl.CULL_FACE if culling else 0))
+            query = ctx.query(samples=True)
+            with query:
+                for draw in draws:
+                    self._draw(draw)
+                    ctx.clear_samplers(0, PEELED_DEPTH_UNIT + 1)
+                    textures["opaque"].use(location=OPAQUE_DEPTH_UNIT)
+                    (textures["none"] if k == 0 else textures["depths"][(k - 1) % 2]).use(location=PEELED_DEPTH_UNIT)
+            if query.samples == 0:
+                break
+            layers.append(layer)
+            textures["depths"][(k) % 2].use(location=PEELED_DEPTH_UNIT)
+        fbo.use()
+        ctx.viewport = (0, 0, width, height)
+        ctx.enable_only(moderngl.BLEND)
+        ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA)
+        fbo.depth_mask = False
+        program, vao = self._layer_program()
+        for layer in reversed(layers):
+            layer.use(location=0)
+            program["u_layer"].value = 0
+            vao.render(moderngl.TRIANGLES, vertices=3)
+        fbo.depth_mask = True
+        ctx.disable(moderngl.BLEND)
+
+    def _peel_textures(self, size) -> dict:
+        key = ("peel", size)
+        if key not in self._targets:
+            ctx = self.ctx
+
+            def float_texture():
+                tex = ctx.texture(size, 1, dtype="f4")
+                tex.filter = (moderngl_nearest := 0x2600, moderngl_nearest)
+                return tex
+
+            depths = [float_texture(), float_texture()]
+            none = float_texture()
+            none.write(np.full(size[0] * size[1], -1.0, dtype=np.float32).tobytes())
+            layers = [ctx.texture(size, 4) for _ in range(MAX_LAYERS)]
+            depth_buffer = ctx.depth_renderbuffer(size)
+            self._targets[key] = {
+                "opaque": float_texture(), "none": none, "depths": depths, "layers": layers,
+                "clear_depth": [ctx.framebuffer([d]) for d in depths],
+                "targets": [ctx.framebuffer([layers[k], depths[k % 2]], depth_buffer) for k in range(MAX_LAYERS)],
+            }
+        return self._targets[key]
+
+    def _layer_program(self):
+        if "layer" not in self._shape_programs:
+            folder = shader_dir()
+            program = build_program(self.ctx, folder / "sky.vert", folder / "layer.frag")
+            self._shape_programs["layer"] = (program, self.ctx.vertex_array(program, []))
+        return self._shape_programs["layer"]
 
     def _draw(self, draw: Draw, vertices: int = -1) -> None:
         """Changed uniforms, the textures, and the draw call."""
