@@ -67,6 +67,9 @@ def main():
            DOCS / "environment.png", columns=5)
     mosaic(["lines_and_circles", "polygons_and_curves", "clipping_partition"], (384, 256), DOCS / "shapes.png",
            columns=3, zoom=2)
+    mosaic(["bresenham_ideal"], (384, 168), DOCS / "bresenham.png", columns=1, zoom=12)
+    mosaic(["outcodes"], (320, 240), DOCS / "outcodes.png", columns=1, zoom=2)
+    mosaic(["bsp_painter", "abuffer"], (320, 240), DOCS / "hidden.png", columns=2)
     playground_sheet(DOCS / "playground.png")
     glpipe_cli = [sys.executable, "-m", "glpipe"]
     subprocess.run([*glpipe_cli, "compare", "scenes/showcase.toml", "--size", "384x216", "-o", str(DOCS / "compare_showcase.png")])
