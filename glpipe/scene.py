@@ -124,6 +124,8 @@ class Shape:
     expression: str = ""
     view: tuple[float, float, float, float] = (-1.0, -1.0, 1.0, 1.0)
     color: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    # curves: "sign" (F changes sign between pixel centres) or "distance" (|F| / |grad F| < 1/2 pixel)
+    method: str = "sign"
     # parametric: x(t), y(t) over t_range
     expression_x: str = ""
     expression_y: str = ""
@@ -295,6 +297,7 @@ def _read_shape(t: "_Table") -> Shape:
     expression_x = t.string("expression_x", d.expression_x)
     expression_y = t.string("expression_y", d.expression_y)
     t_range = t.vec("t_range", 2, d.t_range)
+    method = t.choice("method", ("sign", "distance"), d.method)
     if kind in ("line", "polyline", "circle"):
         integral = points if kind != "circle" else (center,)
         if any(v != int(v) for p in integral for v in p):
@@ -319,7 +322,7 @@ def _read_shape(t: "_Table") -> Shape:
         if view[2] <= view[0] or view[3] <= view[1]:
             t.fail("view", "[xmin, ymin, xmax, ymax] with xmax > xmin and ymax > ymin", list(view))
     shape = Shape(kind, points, algorithm, fill, tuple(int(v) for v in center), radius, expression, view, color,
-                  expression_x, expression_y, t_range, positive, negative)
+                  method, expression_x, expression_y, t_range, positive, negative)
     t.finish()
     return shape
 

@@ -168,3 +168,25 @@ color = [1.0, 0.0, 0.0, 1.0]
     j, i = np.nonzero(red)
     r = np.hypot((i + 0.5) / 16 - 2, (63 - j + 0.5) / 16 - 2)
     assert red.sum() > 60 and np.abs(r - 1.5).max() < 1.5 / 16
+
+
+def test_implicit_curve_by_distance(gpu):
+    """method = "distance": |F| / |grad F| below half a pixel, on both backends."""
+    scene = scene_from("""
+lights = []
+[render]
+size = [64, 64]
+[[shapes]]
+type = "curve"
+method = "distance"
+expression = "x^2 + y^2 - 1"
+view = [-2.0, -2.0, 2.0, 2.0]
+""")
+    g, c = gpu.render(scene), glpipe.render(scene, backend="cpu")
+    for frame in (g, c):
+        on = frame.color[..., 0] == 255
+        j, i = np.nonzero(on)
+        r = np.hypot((i + 0.5) / 16 - 2, (63 - j + 0.5) / 16 - 2)
+        # |F| / |grad F| = |r^2 - 1| / 2r is the distance to first order: within half a pixel of r = 1
+        assert on.sum() > 60 and np.abs(r - 1).max() < 0.6 / 16
+    assert compare(c.color, g.color, EXACT.replace(radius=1, channel=1, max_abs=1)).pixels_over_tol == 0

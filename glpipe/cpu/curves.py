@@ -74,6 +74,24 @@ def implicit(F: Expression, view, size) -> np.ndarray:
     return mask
 
 
+def implicit_distance(F: Expression, view, size) -> np.ndarray:
+    """F(x, y) = 0 as a one-pixel curve by distance: a pixel is on it when |F| / |grad F|, the
+    first-order distance from its centre to the curve, is below half a pixel. The gradient is
+    F's central difference over one pixel in each direction."""
+    width, height = size
+    xmin, ymin, xmax, ymax = view
+    hx, hy = (xmax - xmin) / width, (ymax - ymin) / height
+    i, j = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
+    x, y = _from_pixels(i, j, view, size)
+    f = F.evaluate(x=x, y=y)
+    # the gradient in pixel units: F's change over one pixel
+    gx = (F.evaluate(x=x + hx, y=y) - F.evaluate(x=x - hx, y=y)) / 2
+    gy = (F.evaluate(x=x, y=y + hy) - F.evaluate(x=x, y=y - hy)) / 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        distance = np.abs(f) / np.hypot(gx, gy)
+    return distance < 0.5
+
+
 def partition(F: Expression, view, size) -> np.ndarray:
     """The seed's partition of the plane: (H, W) int8, +1 where F > 0, -1 where F < 0, 0 on the curve."""
     f = implicit_field(F, view, size)

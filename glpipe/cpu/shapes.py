@@ -51,7 +51,8 @@ def shape_mask(shape, size, clip=None) -> np.ndarray:
         mask = curves.parametric(parse(shape.expression_x, allowed=("t",)), parse(shape.expression_y, allowed=("t",)),
                                  shape.t_range, shape.view, size)
     else:
-        mask = curves.implicit(parse(shape.expression, allowed=("x", "y")), shape.view, size)
+        curve = curves.implicit_distance if shape.method == "distance" else curves.implicit
+        mask = curve(parse(shape.expression, allowed=("x", "y")), shape.view, size)
     # a curve has no geometry to cut: the window keeps its pixels inside
     return mask & window_mask(window, size)
 

@@ -175,13 +175,13 @@ class GpuRenderer:
             self._shape_programs["shape"] = build_program(self.ctx, folder / "shape.vert", folder / "shape.frag")
         return self._shape_programs["shape"]
 
-    def curve_program(self, glsl: str, partition: bool = False):
+    def curve_program(self, glsl: str, partition: bool = False, distance: bool = False):
         """The implicit-curve program for one expression (GLSL text), compiled once."""
-        key = (glsl, partition)
+        key = (glsl, partition, distance)
         if key not in self._shape_programs:
             folder = shader_dir()
             program = build_program(self.ctx, folder / "sky.vert", folder / "implicit_curve.frag",
-                                    {"CURVE(x, y)": glsl, "PARTITION": int(partition)})
+                                    {"CURVE(x, y)": glsl, "PARTITION": int(partition), "DISTANCE": int(distance)})
             self._shape_programs[key] = (program, self.ctx.vertex_array(program, []))
         return self._shape_programs[key]
 
@@ -195,7 +195,8 @@ class GpuRenderer:
             if shape.type in ("circle", "curve", "partition"):
                 text = circle_expression(shape) if shape.type == "circle" else shape.expression
                 view = pixel_index_view(scene.size) if shape.type == "circle" else shape.view
-                program, vao = self.curve_program(parse(text, allowed=("x", "y")).glsl, shape.type == "partition")
+                program, vao = self.curve_program(parse(text, allowed=("x", "y")).glsl, shape.type == "partition",
+                                                  shape.type == "curve" and shape.method == "distance")
                 values = {"u_view": np.asarray(view, dtype="f4"), "u_size": size, "u_color": color,
                           "u_positive_color": np.asarray(shape.positive_color, "f4"),
                           "u_negative_color": np.asarray(shape.negative_color, "f4")}
