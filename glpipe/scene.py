@@ -277,7 +277,7 @@ def _read_clip(t: "_Table") -> Clip:
 
 
 def _read_shape(t: "_Table") -> Shape:
-    from .triangulate import is_simple
+    from .triangulate import is_simple, signed_area
     from .expressions import ExpressionError, parse
 
     d = Shape()
@@ -307,8 +307,8 @@ def _read_shape(t: "_Table") -> Shape:
         t.fail("points", "exactly 2 points [[x1, y1], [x2, y2]]", f"{len(points)} points (count)")
     if len(points) < needed:
         t.fail("points", f"at least {needed} points", f"{len(points)} points (count)")
-    if kind == "polygon" and not is_simple(points):
-        t.fail("points", "a simple polygon (its edges must not cross)", "a self-intersecting polygon (points)")
+    if kind == "polygon" and len(points) >= 3 and abs(signed_area(points)) == 0 and is_simple(points):
+        t.fail("points", "a polygon with an area (not all its points on one line)", "a flat polygon (points)")
     checks = {"curve": [("expression", ("x", "y"))], "partition": [("expression", ("x", "y"))],
               "explicit": [("expression", ("x",))], "parametric": [("expression_x", ("t",)), ("expression_y", ("t",))]}
     for key, names in checks.get(kind, []):

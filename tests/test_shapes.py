@@ -50,7 +50,7 @@ def test_bresenham_pixels_in_the_scene():
 
 @pytest.mark.parametrize("text,fragment", [
     ('type = "polygon"\npoints = [[0, 0], [4, 0]]', "at least 3 points"),
-    ('type = "polygon"\npoints = [[0, 0], [4, 4], [4, 0], [0, 4]]', "simple polygon"),
+    ('type = "polygon"\npoints = [[0, 0], [2, 2], [4, 4]]', "a polygon with an area"),
     ('type = "line"\npoints = [[0, 0], [4, 4], [5, 5]]', "exactly 2 points"),
     ('type = "line"\npoints = [[0, 0.5], [4, 4]]', "whole pixel coordinates"),
     ('type = "curve"\nexpression = "x^2 + z"', "unknown name 'z'"),
@@ -190,3 +190,19 @@ view = [-2.0, -2.0, 2.0, 2.0]
         # |F| / |grad F| = |r^2 - 1| / 2r is the distance to first order: within half a pixel of r = 1
         assert on.sum() > 60 and np.abs(r - 1).max() < 0.6 / 16
     assert compare(c.color, g.color, EXACT.replace(radius=1, channel=1, max_abs=1)).pixels_over_tol == 0
+
+
+@pytest.mark.parametrize("fill", ["even-odd", "non-zero"])
+def test_self_intersecting_polygon_fill_rules(gpu, fill):
+    """A pentagram: the reference's scanline fill and the GPU's winding numbers (a triangle fan
+    counted into a float texture) give the same pixels, and the rules differ in the middle."""
+    angles = np.pi / 2 + np.arange(5) * 4 * np.pi / 5
+    star = np.stack([40 + 34 * np.cos(angles), 40 + 34 * np.sin(angles)], axis=1)
+    points = ", ".join(f"[{x:.4f}, {y:.4f}]" for x, y in star)
+    scene = scene_from(f'lights = []\n[render]\nsize = [80, 80]\n[[shapes]]\ntype = "polygon"\nfill = "{fill}"\n'
+                       f'points = [{points}]\ncolor = [1.0, 1.0, 1.0, 1.0]\n')
+    g, c = gpu.render(scene), glpipe.render(scene, backend="cpu")
+    assert np.array_equal(g.color, c.color)
+    centre_filled = c.color[40, 40, 0] == 255
+    assert centre_filled == (fill == "non-zero")
+    assert (c.color[..., 0] == 255).sum() > 800

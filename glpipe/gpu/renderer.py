@@ -18,7 +18,7 @@ from ..environment import cubemap_from_frames, face_scenes, load_cubemap, load_v
 from ..expressions import parse
 from ..scene import SOLID_TEXTURES
 from ..shapes import circle_expression, explicit_points, parametric_points, pixel_index_view
-from ..triangulate import triangulate_ear_clipping
+from ..triangulate import is_simple, triangulate_ear_clipping, triangulate_fan
 from ..order import draw_order
 from ..textures import load_texture
 from .context import GLContext, gl_context
@@ -216,6 +216,9 @@ class GpuRenderer:
                 draws.append(Draw(program, vao, _uniform_bytes(program, {"u_size": size, "u_color": color}), [], False,
                                   0x0003, len(samples)))  # GL_LINE_STRIP
                 continue
+            if shape.type == "polygon" and not is_simple(points):
+                draws.append(self.winding_fill(points, shape, size))
+                continue
             if shape.type == "polygon":
                 vertices, mode = points[triangulate_ear_clipping(points)].reshape(-1, 2), 0x0004  # GL_TRIANGLES
             else:
@@ -226,6 +229,50 @@ class GpuRenderer:
             draws.append(Draw(program, vao, _uniform_bytes(program, {"u_size": size, "u_color": color}), [], False, mode,
                               len(vertices)))
         return draws
+
+    def winding_fill(self, points: np.ndarray, shape, size) -> Draw:
+        """A self-intersecting polygon: its winding numbers counted by a triangle fan into a float
+        texture, then the pixels the fill rule keeps. The Draw's ``before`` hook does the count."""
+        ctx = self.ctx
+        key = ("winding", tuple(int(v) for v in size))
+        if key not in self._targets:
+            texture = ctx.texture(tuple(int(v) for v in size), 1, dtype="f4")
+            texture.filter = (0x2600, 0x2600)
+            self._targets[key] = (texture, ctx.framebuffer([texture]))
+        texture, target = self._targets[key]
+        folder = shader_dir()
+        if "winding" not in self._shape_programs:
+            self._shape_programs["winding"] = build_program(ctx, folder / "shape.vert", folder / "winding.frag")
+        count_program = self._shape_programs["winding"]
+        even_odd = shape.fill == "even-odd"
+        if ("fill", even_odd) not in self._shape_programs:
+            program = build_program(ctx, folder / "sky.vert", folder / "fill.frag", {"EVEN_ODD": int(even_odd)})
+            self._shape_programs[("fill", even_odd)] = (program, ctx.vertex_array(program, []))
+        fill_program, fill_vao = self._shape_programs[("fill", even_odd)]
+        fan = points[triangulate_fan(points)].reshape(-1, 2)
+        fan_vao = ctx.vertex_array(count_program, [(ctx.buffer(np.ascontiguousarray(fan, "f4").tobytes()), "2f", "a_pixel")])
+        count_program["u_size"].value = tuple(float(v) for v in size)
+
+        def count(fbo):
+            import moderngl
+
+            scissor = ctx.scissor
+            target.use()
+            ctx.scissor = None
+            target.clear(0.0, 0.0, 0.0, 0.0)
+            ctx.enable_only(moderngl.BLEND)
+            ctx.blend_func = (moderngl.ONE, moderngl.ONE)
+            fan_vao.render(moderngl.TRIANGLES)
+            ctx.disable(moderngl.BLEND)
+            fbo.use()
+            ctx.scissor = scissor
+            texture.use(location=0)
+
+        draw = Draw(fill_program, fill_vao, _uniform_bytes(fill_program, {"u_winding": np.int32(0),
+                                                                             "u_color": np.asarray(shape.color, "f4")}),
+                    [], False, 0x0004, 3)
+        draw.before = count
+        return draw
 
     def sky_program(self):
         if self._sky is None:
@@ -396,6 +443,8 @@ class GpuRenderer:
             if window is not None:
                 ctx.scissor = (window[0], window[1], window[2] - window[0], window[3] - window[1])
             for draw in shapes:
+                if getattr(draw, "before", None) is not None:
+                    draw.before(fbo)
                 self._draw(draw)
             ctx.scissor = None
             fbo.depth_mask = True
