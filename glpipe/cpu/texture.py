@@ -68,9 +68,11 @@ def bilinear(texture: Texture, k: int, st: np.ndarray, wrap: str) -> np.ndarray:
     j0 = np.floor(v).astype(np.int64)
     a = (u - i0).astype(F32)[:, None]
     b = (v - j0).astype(F32)[:, None]
-    t00, t10 = texel_fetch(texture, k, i0, j0, wrap), texel_fetch(texture, k, i0 + 1, j0, wrap)
-    t01, t11 = texel_fetch(texture, k, i0, j0 + 1, wrap), texel_fetch(texture, k, i0 + 1, j0 + 1, wrap)
-    return (1 - a) * (1 - b) * t00 + a * (1 - b) * t10 + (1 - a) * b * t01 + a * b * t11
+    # the four texels in one gather: (i0, j0), (i0 + 1, j0), (i0, j0 + 1), (i0 + 1, j0 + 1)
+    cols = wrap_index(np.stack([i0, i0 + 1]), w, wrap)
+    rows = wrap_index(np.stack([j0, j0 + 1]), h, wrap) * w
+    t = texture.float_levels[k][np.stack([rows[0] + cols[0], rows[0] + cols[1], rows[1] + cols[0], rows[1] + cols[1]])]
+    return (1 - a) * (1 - b) * t[0] + a * (1 - b) * t[1] + (1 - a) * b * t[2] + a * b * t[3]
 
 
 def level_of_detail(texture: Texture, dst_dx: np.ndarray, dst_dy: np.ndarray) -> np.ndarray:
@@ -104,8 +106,11 @@ def sample(sampler: Sampler, st: np.ndarray, lod: np.ndarray | None = None) -> n
     frac = (d - d0).astype(F32)[:, None]
     out = np.empty((len(st), 4), dtype=F32)
     for k in np.unique(d0):
-        sel = d0 == k
-        lower = bilinear(texture, k, st[sel], sampler.wrap)
-        upper = bilinear(texture, min(k + 1, top), st[sel], sampler.wrap)
-        out[sel] = lower + frac[sel] * (upper - lower)
+        sel = np.flatnonzero(d0 == k)
+        out[sel] = bilinear(texture, k, st[sel], sampler.wrap)
+        # the next level only where it has a weight (not for lambda on a whole level, e.g. textureLod 0)
+        blend = sel[frac[sel, 0] > 0]
+        if len(blend):
+            upper = bilinear(texture, min(k + 1, top), st[blend], sampler.wrap)
+            out[blend] = out[blend] + frac[blend] * (upper - out[blend])
     return out
