@@ -80,6 +80,15 @@ class Mesh:
         w = np.where(np.einsum("ij,ij->i", np.cross(n, t), b) < 0, -1.0, 1.0)
         return np.concatenate([t, w[:, None]], axis=1).astype(np.float32)
 
+    def program_inputs(self, flat: bool):
+        """(attributes, faces) the mesh programs read, the same arrays for both backends: indexed
+        (faces (m, 3)), or for flat shading unindexed corners that carry their face's normal and
+        centroid (faces None: corner 3i + k is corner k of face i)."""
+        if flat:
+            f = self.flat
+            return {"a_position": f.positions, "a_normal": f.normals, "a_centroid": f.centroids, "a_uv": f.uvs}, None
+        return {"a_position": self.positions, "a_normal": self.normals, "a_uv": self.uvs}, self.faces
+
     @functools.cached_property
     def flat(self) -> "FlatMesh":
         """The unindexed form flat shading draws: every corner carries its face's normal and centroid."""

@@ -107,8 +107,8 @@ def composite_image(result: Comparison, title: str | None = None) -> np.ndarray:
 
 
 def _fit(draw, text: str, font, width: int) -> str:
-    while text and draw.textlength(text, font=font) > width:
-        text = text[:-2] + "…" if not text.endswith("…") else text[:-2] + "…"
+    while len(text) > 1 and draw.textlength(text, font=font) > width:
+        text = text[:-2] + "…"  # drop the last character before the ellipsis
     return text
 
 

@@ -261,12 +261,10 @@ def render_scene(scene) -> Frame:
 
 
 def mesh_attributes(mesh, shading: str, tangents: bool = False):
-    """(attributes, faces) the mesh program reads: indexed, or unindexed corners for flat shading."""
-    if shading == "flat":
-        f = mesh.flat
-        attributes = {"a_position": f.positions, "a_normal": f.normals, "a_centroid": f.centroids, "a_uv": f.uvs}
-        return attributes, np.arange(len(f.positions)).reshape(-1, 3)
-    attributes = {"a_position": mesh.positions, "a_normal": mesh.normals, "a_uv": mesh.uvs}
+    """(attributes, faces) the mesh program reads (Mesh.program_inputs), faces always given."""
+    attributes, faces = mesh.program_inputs(shading == "flat")
+    if faces is None:
+        return attributes, np.arange(len(attributes["a_position"])).reshape(-1, 3)
     if tangents:
-        attributes["a_tangent"] = mesh.tangents
-    return attributes, mesh.faces
+        attributes = {**attributes, "a_tangent": mesh.tangents}
+    return attributes, faces

@@ -73,6 +73,7 @@ class Draw:
     mode: int = 0x0004    # GL_TRIANGLES
     vertices: int = -1
     peel: bool = False    # drawn by the depth-peeling passes (transparency = "abuffer")
+    before: object = None  # a pass to run first, given the target framebuffer (winding counts)
 
 
 class GpuRenderer:
@@ -113,13 +114,11 @@ class GpuRenderer:
             cached = self._buffers[key] = (mesh, {})
         made = cached[1]
         if not made:
-            if flat:
-                f = mesh.flat
-                arrays = {"a_position": f.positions, "a_normal": f.normals, "a_centroid": f.centroids, "a_uv": f.uvs}
-            else:
-                arrays = {"a_position": mesh.positions, "a_normal": mesh.normals, "a_uv": mesh.uvs, "index": mesh.faces}
+            arrays, faces = mesh.program_inputs(flat)
             for name, a in arrays.items():
-                made[name] = self.ctx.buffer(np.ascontiguousarray(a, dtype="u4" if name == "index" else "f4").tobytes())
+                made[name] = self.ctx.buffer(np.ascontiguousarray(a, dtype="f4").tobytes())
+            if faces is not None:
+                made["index"] = self.ctx.buffer(np.ascontiguousarray(faces, dtype="u4").tobytes())
         return made
 
     def vertex_array(self, mesh, key: ProgramKey):
@@ -251,12 +250,12 @@ class GpuRenderer:
         fill_program, fill_vao = self._shape_programs[("fill", even_odd)]
         fan = points[triangulate_fan(points)].reshape(-1, 2)
         fan_vao = ctx.vertex_array(count_program, [(ctx.buffer(np.ascontiguousarray(fan, "f4").tobytes()), "2f", "a_pixel")])
-        count_program["u_size"].value = tuple(float(v) for v in size)
 
         def count(fbo):
             import moderngl
 
             scissor = ctx.scissor
+            count_program["u_size"].value = tuple(float(v) for v in size)  # shared by scenes of any size
             target.use()
             ctx.scissor = None
             target.clear(0.0, 0.0, 0.0, 0.0)
@@ -268,11 +267,9 @@ class GpuRenderer:
             ctx.scissor = scissor
             texture.use(location=0)
 
-        draw = Draw(fill_program, fill_vao, _uniform_bytes(fill_program, {"u_winding": np.int32(0),
+        return Draw(fill_program, fill_vao, _uniform_bytes(fill_program, {"u_winding": np.int32(0),
                                                                              "u_color": np.asarray(shape.color, "f4")}),
-                    [], False, 0x0004, 3)
-        draw.before = count
-        return draw
+                    [], False, 0x0004, 3, before=count)
 
     def sky_program(self):
         if self._sky is None:
@@ -369,9 +366,8 @@ class GpuRenderer:
                 values["u_opaque_depth"], values["u_peeled_depth"] = np.int32(OPAQUE_DEPTH_UNIT), np.int32(PEELED_DEPTH_UNIT)
                 parts[index] = (key, program, _uniform_bytes(program, values), textures)
             if not bsp_mode:
-                draw = Draw(program, self.vertex_array(mesh, key), parts[index][2], textures, m.transparent and not peel)
-                draw.peel = peel
-                draws.append(draw)
+                draws.append(Draw(program, self.vertex_array(mesh, key), parts[index][2], textures,
+                                  m.transparent and not peel, peel=peel))
         if bsp_mode:
             # the painter's algorithm: the BSP tree's runs back to front (drawn with the depth test off)
             for run in painter.runs(scene):
@@ -443,7 +439,7 @@ class GpuRenderer:
             if window is not None:
                 ctx.scissor = (window[0], window[1], window[2] - window[0], window[3] - window[1])
             for draw in shapes:
-                if getattr(draw, "before", None) is not None:
+                if draw.before is not None:
                     draw.before(fbo)
                 self._draw(draw)
             ctx.scissor = None
@@ -468,8 +464,6 @@ class GpuRenderer:
         opaque = np.frombuffer(fbo.read(components=1, attachment=-1, alignment=1, dtype="f4"), dtype=np.float32)
         textures = self._peel_textures(size)
         textures["opaque"].write(opaque.tobytes())
-        textures["none"].use(location=PEELED_DEPTH_UNIT)
-        textures["opaque"].use(location=OPAQUE_DEPTH_UNIT)
         layers = []
         for k in range(MAX_LAYERS):
             layer, target = textures["layers"][k], textures["targets"][k]
@@ -479,17 +473,17 @@ class GpuRenderer:
             target.use()
             ctx.viewport = (0, 0, width, height)
             ctx.enable_only(moderngl.DEPTH_TEST | (moderngl.CULL_FACE if culling else 0))
+            # the draws bind units up to ENVIRONMENT_UNIT only, so these stay for the whole pass
+            ctx.clear_samplers(OPAQUE_DEPTH_UNIT, PEELED_DEPTH_UNIT + 1)
+            textures["opaque"].use(location=OPAQUE_DEPTH_UNIT)
+            (textures["none"] if k == 0 else textures["depths"][(k - 1) % 2]).use(location=PEELED_DEPTH_UNIT)
             query = ctx.query(samples=True)
             with query:
                 for draw in draws:
                     self._draw(draw)
-                    ctx.clear_samplers(0, PEELED_DEPTH_UNIT + 1)
-                    textures["opaque"].use(location=OPAQUE_DEPTH_UNIT)
-                    (textures["none"] if k == 0 else textures["depths"][(k - 1) % 2]).use(location=PEELED_DEPTH_UNIT)
             if query.samples == 0:
                 break
             layers.append(layer)
-            textures["depths"][(k) % 2].use(location=PEELED_DEPTH_UNIT)
         fbo.use()
         ctx.viewport = (0, 0, width, height)
         ctx.enable_only(moderngl.BLEND)
@@ -510,7 +504,7 @@ class GpuRenderer:
 
             def float_texture():
                 tex = ctx.texture(size, 1, dtype="f4")
-                tex.filter = (moderngl_nearest := 0x2600, moderngl_nearest)
+                tex.filter = (0x2600, 0x2600)  # GL_NEAREST: depths are read per pixel, never filtered
                 return tex
 
             depths = [float_texture(), float_texture()]
