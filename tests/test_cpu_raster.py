@@ -264,3 +264,26 @@ def test_random_soup_equals_gpu(gl, seed):
     clip[degenerate, 2] = clip[degenerate, 0] + rng.random() * (clip[degenerate, 1] - clip[degenerate, 0])
     gpu, cpu = gpu_coverage(gl.ctx, clip, (32, 24)), cpu_coverage(clip, (32, 24))
     assert (gpu != cpu).sum() == 0
+
+
+def test_large_triangles_row_spans_equal_every_pixel_tested():
+    """Triangles too large for the grids are rasterized as solved row spans: the same pixels as
+    testing the three edge functions at every pixel of the viewport (horizontal edges too)."""
+    size = (160, 120)
+    rng = np.random.default_rng(5)
+    clip = random_triangles(rng, 40, spread=1.2)
+    clip[:10, 1, 1] = clip[:10, 0, 1]      # a horizontal edge, above or below the triangle
+    clip[10:20, 2, 0] = clip[10:20, 1, 0]  # a vertical edge
+    tris = _window_triangles(clip, size)
+    x0, x1, y0, y1 = raster.bounding_boxes(tris, size)
+    assert (np.maximum(x1 - x0, y1 - y0) + 1 > max(raster.GRID_SIDES)).sum() > 30
+    spans = np.zeros((len(tris), size[1], size[0]), dtype=bool)
+    for f in raster.rasterize(tris, size):
+        assert not spans[f.triangle, f.y, f.x].any()  # each pixel once
+        spans[f.triangle, f.y, f.x] = True
+    A, B, C = raster.edge_coefficients(tris)
+    j, i = np.mgrid[0:size[1], 0:size[0]]
+    tested = np.ones_like(spans)
+    for k in range(3):
+        tested &= A[:, k, None, None] * i + B[:, k, None, None] * j + C[:, k, None, None] >= 0
+    assert spans.sum() > 50_000 and np.array_equal(spans, tested)

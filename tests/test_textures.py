@@ -285,3 +285,18 @@ def test_mesh_file_uvs_reach_the_texture(gpu):
     frame = gpu.render(glpipe.load_scene(SCENES / "textured_mesh.toml"))
     covered = frame.color[frame.coverage][:, :3].astype(int)
     assert len(np.unique(covered // 32, axis=0)) > 20
+
+
+def test_shading_on_threads_in_chunks_equals_one_call(monkeypatch):
+    """Fragments are shaded in chunks on several threads (glpipe/cpu/workers.py); the image does
+    not depend on the chunk size or the number of threads."""
+    from glpipe.cpu import workers
+
+    scene = glpipe.load_scene(SCENES / "bump_sphere.toml").with_size((96, 96))
+    monkeypatch.setenv("GLPIPE_THREADS", "1")
+    single = glpipe.render(scene, backend="cpu")
+    monkeypatch.setenv("GLPIPE_THREADS", "3")
+    monkeypatch.setattr(workers, "CHUNK", 777)
+    chunked = glpipe.render(scene, backend="cpu")
+    assert np.count_nonzero(single.depth < 1) > 3000
+    assert np.array_equal(single.color, chunked.color) and np.array_equal(single.depth, chunked.depth)

@@ -20,7 +20,7 @@ from . import raster
 
 @dataclass
 class Interpolants:
-    """Plane equations of one draw's varyings: (m, 3, c), plus 1/w's (m, 3, 1) when perspective."""
+    """Plane equations of one draw's varyings: (3, m, c), plus 1/w's (3, m, 1) when perspective."""
 
     values: np.ndarray
     inv_w: np.ndarray | None
@@ -31,6 +31,24 @@ class Interpolants:
         if self.inv_w is None:
             return v
         return v / raster.evaluate_planes(self.inv_w, triangle, x, y)
+
+    def quad_derivatives(self, triangle: np.ndarray, x: np.ndarray, y: np.ndarray, columns: slice):
+        """d/dx and d/dy, each (k, c), of some varyings over each fragment's 2x2 pixel quad.
+
+        As a GPU forms them (GLSL dFdx / dFdy, coarse): the quad's first pixel subtracted from
+        its neighbours in x and in y, each evaluated on this triangle's planes, as the helper
+        invocations of pixels the triangle does not cover are.
+        """
+        x0, y0 = x & ~1, y & ~1
+        rows = raster.gather_planes(self.values[:, :, columns], triangle)
+        inv_w = None if self.inv_w is None else raster.gather_planes(self.inv_w, triangle)
+
+        def value(px, py):
+            v = raster.evaluate_gathered(rows, px, py)
+            return v if inv_w is None else v / raster.evaluate_gathered(inv_w, px, py)
+
+        base = value(x0, y0)
+        return value(x0 + 1, y0) - base, value(x0, y0 + 1) - base
 
 
 def setup(window: np.ndarray, values: np.ndarray, w: np.ndarray, perspective: bool = True) -> Interpolants:

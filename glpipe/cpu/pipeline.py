@@ -19,7 +19,7 @@ from ..lighting import light_arrays, material_terms
 from ..environment import cubemap_from_frames, face_scenes, load_cubemap, load_volume
 from ..order import draw_order
 from ..textures import load_texture
-from . import assembly, clipping, interpolation, raster
+from . import assembly, clipping, interpolation, raster, workers
 from .fragment_ops import PainterBuffer, VisibilityBuffer
 from .programs import MeshUniforms, mesh_fragment_shader, mesh_vertex_shader, sky_fragment_shader
 from .shapes import draw_shapes
@@ -86,18 +86,20 @@ def draw(state: GLState, shading: str, attributes: dict, faces: np.ndarray, unif
 
 
 def shade(rec: DrawRecord, tri: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """The fragment shader (spec 15) at pixels (x, y) of triangles ``tri``: (k, 4) float32 RGBA."""
+    """The fragment shader (spec 15) at pixels (x, y) of triangles ``tri``: (k, 4) float32 RGBA.
+
+    Fragments are independent, so they are shaded in chunks on all cores (workers.py)."""
+    return workers.map_chunks(lambda rows: shade_fragments(rec, tri[rows], x[rows], y[rows]), len(tri))
+
+
+def shade_fragments(rec: DrawRecord, tri: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """One thread's share of :func:`shade`."""
     values = rec.smooth.at(tri, x, y)
     smooth = {name: values[:, s] for name, s in rec.layout.items()}
     flat = {name: a[tri] for name, a in rec.flat.items()}
     derivatives = None
     if "v_uv" in rec.layout:
-        # the derivatives over the 2x2 quad, from its first pixel and its neighbours in x and y,
-        # evaluated on this triangle's planes as the GPU's helper invocations are
-        x0, y0 = x & ~1, y & ~1
-        uv = rec.layout["v_uv"]
-        base = rec.smooth.at(tri, x0, y0, uv)
-        derivatives = (rec.smooth.at(tri, x0 + 1, y0, uv) - base, rec.smooth.at(tri, x0, y0 + 1, uv) - base)
+        derivatives = rec.smooth.quad_derivatives(tri, x, y, rec.layout["v_uv"])
     return mesh_fragment_shader(rec.shading, smooth, flat, rec.uniforms, derivatives)
 
 

@@ -159,9 +159,9 @@ SMALL_EXTENT = 64
 def rasterize(tris: Triangles, size):
     """Yield :class:`Fragments` batches: every pixel centre inside a triangle, by GL's rules.
 
-    All triangles at once: each contributes the centres of its bounding box (as a fixed-size
-    grid for small boxes, as a flat list for large ones), the three edge functions are
-    evaluated on all of them, and the centres inside are kept.
+    All triangles at once. A small triangle contributes the centres of its bounding box as a
+    fixed-size grid, the three edge functions are evaluated on all of them and the centres
+    inside are kept; a large one is cut into rows, each row's span solved from the edges.
     """
     if len(tris) == 0:
         return
@@ -184,7 +184,7 @@ def rasterize(tris: Triangles, size):
                                           np.int32 if compact else np.int64)
     rest = np.flatnonzero(~done)
     if len(rest):
-        yield from _listed_fragments(rest, x0, y0, box_w, box_h, A, B, C)
+        yield from _span_fragments(rest, x0, y0, box_w, box_h, A, B, C)
 
 
 def _grid_fragments(sel, grid, x0, y0, box_w, box_h, A, B, C, dtype) -> Fragments:
@@ -201,24 +201,29 @@ def _grid_fragments(sel, grid, x0, y0, box_w, box_h, A, B, C, dtype) -> Fragment
     return Fragments(sel[t], x0[sel][t] + i, y0[sel][t] + j)
 
 
-def _listed_fragments(sel, x0, y0, box_w, box_h, A, B, C):
-    counts = box_w[sel] * box_h[sel]
-    ends = np.cumsum(counts)
+def _span_fragments(sel, x0, y0, box_w, box_h, A, B, C):
+    """Fragments of large triangles, row by row: on row j, edge k keeps A_k i + B_k j + C_k >= 0,
+    a half-line of i whose end is one exact integer division, so each row is one span."""
+    tri = np.repeat(sel, box_h[sel])
+    j = y0[tri] + (np.arange(len(tri), dtype=np.int64) - np.repeat(np.cumsum(box_h[sel]) - box_h[sel], box_h[sel]))
+    lo, hi = x0[tri].copy(), x0[tri] + box_w[tri] - 1
+    for k in range(3):
+        a, rest = A[tri, k], B[tri, k] * j + C[tri, k]   # a i + rest >= 0
+        right = a > 0                                    # i >= ceil(-rest / a)
+        left = a < 0                                     # i <= floor(rest / -a)
+        np.maximum(lo, np.where(right, -(rest // np.where(right, a, 1)), lo), out=lo)
+        np.minimum(hi, np.where(left, rest // np.where(left, -a, 1), hi), out=hi)
+        hi[(a == 0) & (rest < 0)] = lo[(a == 0) & (rest < 0)] - 1  # a horizontal edge the row is outside of
+    count = np.maximum(hi - lo + 1, 0)
+    ends = np.cumsum(count)
     start = 0
-    while start < len(sel):
+    while start < len(tri):
         limit = (ends[start - 1] if start else 0) + BATCH_FRAGMENTS
         stop = max(int(np.searchsorted(ends, limit, side="right")), start + 1)
-        part, c = sel[start:stop], counts[start:stop]
-        start = stop
-        tri = np.repeat(part, c)
+        c = count[start:stop]
         offset = np.arange(int(c.sum()), dtype=np.int64) - np.repeat(np.cumsum(c) - c, c)
-        w = box_w[tri]
-        px = x0[tri] + offset % w
-        py = y0[tri] + offset // w
-        inside = np.ones(len(tri), dtype=bool)
-        for k in range(3):
-            inside &= A[tri, k] * px + B[tri, k] * py + C[tri, k] >= 0
-        yield Fragments(tri[inside], px[inside], py[inside])
+        yield Fragments(np.repeat(tri[start:stop], c), np.repeat(lo[start:stop], c) + offset, np.repeat(j[start:stop], c))
+        start = stop
 
 
 def barycentrics(tris: Triangles, triangle: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -236,7 +241,7 @@ def barycentrics(tris: Triangles, triangle: np.ndarray, x: np.ndarray, y: np.nda
 
 
 def planes(window: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """(m, 3, c) float32 plane equations: rows da/dx, da/dy and a at pixel (0, 0)'s centre.
+    """(3, m, c) float32 plane equations: da/dx, da/dy and a at pixel (0, 0)'s centre, per triangle.
 
     window : (m, 3, 3) float32 window coordinates, submitted order; values : (m, 3, c) float32.
 
@@ -246,6 +251,9 @@ def planes(window: np.ndarray, values: np.ndarray) -> np.ndarray:
 
         da/dx = (da01 dy20 - dy01 da20) / area,  da/dy = (da20 dx01 - dx20 da01) / area
         a(x, y) = a0 + da/dx (x + 1/2 - x0) + da/dy (y + 1/2 - y0)
+
+    The three coefficients are stored as separate (m, c) blocks so that evaluating them at many
+    fragments gathers contiguous rows.
     """
     F = np.float32
     p = window.astype(F)
@@ -258,10 +266,25 @@ def planes(window: np.ndarray, values: np.ndarray) -> np.ndarray:
         dadx = (da01 * dy20 - dy01 * da20) * one_over_area
         dady = (da20 * dx01 - dx20 * da01) * one_over_area
         a00 = v[:, 0] - (dadx * (p[:, 0, 0, None] - F(0.5)) + dady * (p[:, 0, 1, None] - F(0.5)))
-    return np.stack([dadx, dady, a00], axis=1)
+    return np.stack([dadx, dady, a00])
+
+
+def gather_planes(plane: np.ndarray, triangle: np.ndarray) -> tuple:
+    """The (k, c) rows da/dx, da/dy, a00 of ``triangle``'s planes, for several evaluations."""
+    return tuple(np.take(plane[r], triangle, axis=0) for r in range(3))
+
+
+def evaluate_gathered(rows: tuple, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(k, c) float32 planes (rows from ``gather_planes``) at pixel centres (x, y):
+    (a00 + da/dx x) + da/dy y, in that order of float32 operations (as the GPU path rounds)."""
+    dadx, dady, a00 = rows
+    out = dadx * x.astype(np.float32)[:, None]
+    out += a00
+    term = dady * y.astype(np.float32)[:, None]
+    out += term
+    return out
 
 
 def evaluate_planes(plane: np.ndarray, triangle: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """(k, c) float32 the planes of ``triangle`` at the centres of pixels (x, y)."""
-    pl = plane[triangle]
-    return (pl[:, 2] + pl[:, 0] * x.astype(np.float32)[:, None]) + pl[:, 1] * y.astype(np.float32)[:, None]
+    return evaluate_gathered(gather_planes(plane, triangle), x, y)

@@ -12,6 +12,7 @@ trilinear weights may be rounded to a few bits. The compare tolerance of the tex
 """
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,15 +35,50 @@ class Sampler:
     wrap: str = "repeat"
 
 
-def wrap_index(i: np.ndarray, size: int, mode: str) -> np.ndarray:
-    """Integer texel indices wrapped into [0, size) (spec 8.14.2, table 8.20)."""
+def wrap_index(i: np.ndarray, size, mode: str) -> np.ndarray:
+    """Integer texel indices wrapped into [0, size) (spec 8.14.2, table 8.20); ``size`` may be
+    an int or one per index."""
     if mode == "repeat":
         return np.mod(i, size)
     if mode == "clamp":  # GL_CLAMP_TO_EDGE
-        return np.clip(i, 0, size - 1)
+        return np.clip(i, 0, np.asarray(size) - 1)
     # GL_MIRRORED_REPEAT: the texture, then its mirror image, repeated
     m = np.mod(i, 2 * size)
     return np.where(m < size, m, 2 * size - 1 - m)
+
+
+@dataclass(frozen=True, eq=False)
+class LevelTable:
+    """Every mipmap level of a texture in one array, so fragments on different levels are
+    sampled by one gather.
+
+    texels  : (sum w_k h_k, 4) float32   level after level, rows flattened
+    offset  : (L,) int64                 where level k starts in ``texels``
+    width, height : (L,) int64 and float32 copies of the sizes (the float32 ones scale s and t)
+    """
+
+    texels: np.ndarray
+    offset: np.ndarray
+    width: np.ndarray
+    height: np.ndarray
+    width_f: np.ndarray
+    height_f: np.ndarray
+
+
+_TABLES: "weakref.WeakKeyDictionary[Texture, LevelTable]" = weakref.WeakKeyDictionary()
+
+
+def level_table(texture: Texture) -> LevelTable:
+    """The texture's :class:`LevelTable`, built on first use and kept while the texture lives."""
+    table = _TABLES.get(texture)
+    if table is None:
+        sizes = np.array([level.shape[:2] for level in texture.levels], dtype=np.int64)
+        height, width = sizes[:, 0], sizes[:, 1]
+        offset = np.concatenate([[0], np.cumsum(width * height)[:-1]])
+        table = LevelTable(np.concatenate(texture.float_levels), offset, width, height,
+                           width.astype(F32), height.astype(F32))
+        _TABLES[texture] = table
+    return table
 
 
 def texel_fetch(texture: Texture, k: int, i: np.ndarray, j: np.ndarray, wrap: str) -> np.ndarray:
@@ -59,20 +95,32 @@ def nearest(texture: Texture, k: int, st: np.ndarray, wrap: str) -> np.ndarray:
     return texel_fetch(texture, k, i, j, wrap)
 
 
-def bilinear(texture: Texture, k: int, st: np.ndarray, wrap: str) -> np.ndarray:
-    """GL_LINEAR on level k: the four texels around (s, t), weighted by the distances to their centres."""
-    h, w = texture.levels[k].shape[:2]
-    u = st[:, 0] * F32(w) - F32(0.5)
-    v = st[:, 1] * F32(h) - F32(0.5)
-    i0 = np.floor(u).astype(np.int64)
-    j0 = np.floor(v).astype(np.int64)
-    a = (u - i0).astype(F32)[:, None]
-    b = (v - j0).astype(F32)[:, None]
+def bilinear(texture: Texture, level: np.ndarray | int, st: np.ndarray, wrap: str) -> np.ndarray:
+    """GL_LINEAR: (n, 4) the four texels around (s, t) on mipmap ``level`` (one per point, or
+    one for all), weighted by the distances to their centres:
+
+        u = s w - 1/2, v = t h - 1/2, i0 = floor(u), j0 = floor(v), a = frac(u), b = frac(v)
+        (1-a)(1-b) T[i0, j0] + a(1-b) T[i0+1, j0] + (1-a) b T[i0, j0+1] + a b T[i0+1, j0+1]
+    """
+    table = level_table(texture)
+    level = np.broadcast_to(np.asarray(level, dtype=np.int64), (len(st),))
+    w, h = table.width[level], table.height[level]
+    u = st[:, 0] * table.width_f[level] - F32(0.5)
+    v = st[:, 1] * table.height_f[level] - F32(0.5)
+    fu, fv = np.floor(u), np.floor(v)
+    i0, j0 = fu.astype(np.int64), fv.astype(np.int64)
+    a = (u - fu)[:, None]
+    b = (v - fv)[:, None]
     # the four texels in one gather: (i0, j0), (i0 + 1, j0), (i0, j0 + 1), (i0 + 1, j0 + 1)
     cols = wrap_index(np.stack([i0, i0 + 1]), w, wrap)
-    rows = wrap_index(np.stack([j0, j0 + 1]), h, wrap) * w
-    t = texture.float_levels[k][np.stack([rows[0] + cols[0], rows[0] + cols[1], rows[1] + cols[0], rows[1] + cols[1]])]
-    return (1 - a) * (1 - b) * t[0] + a * (1 - b) * t[1] + (1 - a) * b * t[2] + a * b * t[3]
+    rows = wrap_index(np.stack([j0, j0 + 1]), h, wrap) * w + table.offset[level]
+    t = np.take(table.texels, np.stack([rows[0] + cols[0], rows[0] + cols[1], rows[1] + cols[0], rows[1] + cols[1]]), axis=0)
+    a1, b1 = 1 - a, 1 - b
+    out = (a1 * b1) * t[0]
+    out += (a * b1) * t[1]
+    out += (a1 * b) * t[2]
+    out += (a * b) * t[3]
+    return out
 
 
 def level_of_detail(texture: Texture, dst_dx: np.ndarray, dst_dy: np.ndarray) -> np.ndarray:
@@ -91,7 +139,6 @@ def level_of_detail(texture: Texture, dst_dx: np.ndarray, dst_dy: np.ndarray) ->
 def sample(sampler: Sampler, st: np.ndarray, lod: np.ndarray | None = None) -> np.ndarray:
     """GLSL texture(): (k, 4) float32 RGBA at (k, 2) coordinates; ``lod`` is lambda for mipmaps."""
     texture = sampler.texture
-    levels = texture.levels
     st = st.astype(F32)
     if sampler.filter == "nearest":
         return nearest(texture, 0, st, sampler.wrap)
@@ -99,18 +146,16 @@ def sample(sampler: Sampler, st: np.ndarray, lod: np.ndarray | None = None) -> n
         return bilinear(texture, 0, st, sampler.wrap)
     # GL_LINEAR_MIPMAP_LINEAR: magnification (lambda <= 0) samples level 0; minification blends
     # the two levels around lambda (spec 8.14.3)
-    top = len(levels) - 1
+    top = len(texture.levels) - 1
     step = F32(1 << LOD_FRACTION_BITS)
     d = np.clip(np.floor(lod * step) / step, 0.0, top)
     d0 = np.floor(d).astype(np.int64)
     frac = (d - d0).astype(F32)[:, None]
-    out = np.empty((len(st), 4), dtype=F32)
-    for k in np.unique(d0):
-        sel = np.flatnonzero(d0 == k)
-        out[sel] = bilinear(texture, k, st[sel], sampler.wrap)
-        # the next level only where it has a weight (not for lambda on a whole level, e.g. textureLod 0)
-        blend = sel[frac[sel, 0] > 0]
-        if len(blend):
-            upper = bilinear(texture, min(k + 1, top), st[blend], sampler.wrap)
-            out[blend] = out[blend] + frac[blend] * (upper - out[blend])
+    out = bilinear(texture, d0, st, sampler.wrap)
+    # the next level only where it has a weight (not for lambda on a whole level, e.g. textureLod 0)
+    blend = np.flatnonzero(frac[:, 0] > 0)
+    if len(blend):
+        lower = out[blend]
+        upper = bilinear(texture, np.minimum(d0[blend] + 1, top), st[blend], sampler.wrap)
+        out[blend] = lower + frac[blend] * (upper - lower)
     return out
