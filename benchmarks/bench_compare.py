@@ -1,16 +1,22 @@
-"""Where `glpipe compare` spends its time on a 512x512 scene: the two renders against the rest.
+"""Where `glpipe compare` spends its time on 512x512 scenes: the two renders against the rest.
 
-The rest is the metrics, FLIP, the composite and the PNG writes. Each scene is compared a few
-times in one process; medians are printed with the share spent outside the renders.
+The rest is the metrics, FLIP, the composite and the PNG writes. Two measurements, in one
+process, so that noise hits both sides alike:
 
-    .venv/bin/python benchmarks/bench_compare.py [--repeats 5]
+1. per scene, serially: the two renders, then ``compare()``, then the composite and its PNG;
+2. the command itself (``glpipe.cli.main``, warm, in this process) against its baseline, a loop
+   that only loads and renders the same scenes with both backends; runs alternate and the
+   medians give the share of the command's time that is not rendering:
+   (command - renders only) / command.
+
+    .venv/bin/python benchmarks/bench_compare.py [--repeats 7]
 """
 from __future__ import annotations
 
 import argparse
-import json
+import contextlib
+import io
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -20,11 +26,15 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import glpipe  # noqa: E402
+from glpipe import cli  # noqa: E402
 from glpipe.compare import compare  # noqa: E402
 from glpipe.frame import write_png  # noqa: E402
 
+SCENES = ("phong_sphere", "blinn_torus", "eight_lights", "showcase")
+SIZE = (512, 512)
 
-def one(scene, folder):
+
+def serial(scene, folder):
     t = [time.perf_counter()]
     gpu = glpipe.render(scene, backend="gpu")
     t.append(time.perf_counter())
@@ -37,35 +47,53 @@ def one(scene, folder):
     return {"gpu": t[1] - t[0], "cpu": t[2] - t[1], "metrics+FLIP": t[3] - t[2], "composite+PNG": t[4] - t[3]}
 
 
+def renders_only(paths):
+    t0 = time.perf_counter()
+    for path in paths:
+        scene = glpipe.load_scene(path).with_size(SIZE)
+        glpipe.render(scene, backend="gpu")
+        glpipe.render(scene, backend="cpu")
+    return time.perf_counter() - t0
+
+
+def command(argv):
+    t0 = time.perf_counter()
+    with contextlib.redirect_stdout(io.StringIO()):
+        code = cli.main(argv)
+    assert code == 0, code
+    return time.perf_counter() - t0
+
+
 def main():
     parser = argparse.ArgumentParser()
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=7)
     args = parser.parse_args()
-    print(f"{'scene (512x512)':<16} {'gpu':>7} {'cpu':>7} {'metrics+FLIP':>13} {'composite+PNG':>14} {'outside renders':>16}")
+    paths = [str(ROOT / "scenes" / f"{n}.toml") for n in SCENES]
     with tempfile.TemporaryDirectory() as folder:
-        for name in ("phong_sphere", "blinn_torus", "eight_lights", "showcase"):
-            scene = glpipe.load_scene(ROOT / "scenes" / f"{name}.toml").with_size((512, 512))
-            one(scene, folder)
-            runs = [one(scene, folder) for _ in range(args.repeats)]
+        print(f"{'scene (512x512)':<16} {'gpu':>7} {'cpu':>7} {'metrics+FLIP':>13} {'composite+PNG':>14} {'outside renders':>16}")
+        for name, path in zip(SCENES, paths):
+            scene = glpipe.load_scene(path).with_size(SIZE)
+            serial(scene, folder)
+            runs = [serial(scene, folder) for _ in range(args.repeats)]
             med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
             outside = med["metrics+FLIP"] + med["composite+PNG"]
-            share = outside / sum(med.values())
             print(f"{name:<16} {med['gpu'] * 1e3:6.1f}ms {med['cpu'] * 1e3:6.1f}ms {med['metrics+FLIP'] * 1e3:11.1f}ms "
-                  f"{med['composite+PNG'] * 1e3:12.1f}ms {share * 100:15.1f}%")
-        # the command as a user runs it: pictures are written on a second thread while the next
-        # scene renders; whole process, imports and context creation included
-        names = [str(ROOT / "scenes" / f"{n}.toml") for n in ("phong_sphere", "blinn_torus", "eight_lights", "showcase")]
-        walls, renders = [], []
-        for _ in range(3):
-            t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "glpipe", "compare", *names, "--size", "512x512", "--out-dir", folder,
-                            "--json", str(Path(folder) / "m.json")], check=True, capture_output=True, cwd=ROOT)
-            walls.append(time.perf_counter() - t0)
-            seconds = [m["seconds"] for m in json.loads((Path(folder) / "m.json").read_text())["scenes"].values()]
-            renders.append(sum(s["gpu"] + s["cpu"] for s in seconds))
-        wall, rendered = statistics.median(walls), statistics.median(renders)
-        print(f"glpipe compare of the 4 scenes at 512x512, --out-dir, whole process: {wall:.2f} s, of which renders "
-              f"{rendered:.2f} s; outside renders {(wall - rendered) / wall * 100:.0f}%")
+                  f"{med['composite+PNG'] * 1e3:12.1f}ms {outside / sum(med.values()) * 100:15.1f}%")
+        print("\nglpipe compare, in process and warm, against loading + rendering the same scenes (medians):")
+        cases = [("1 scene, -o", paths[:1], ["-o", str(Path(folder) / "one.png")]),
+                 ("4 scenes, --out-dir", paths, ["--out-dir", folder]),
+                 ("4 scenes, --report", paths, ["--report", str(Path(folder) / "report")])]
+        for label, chosen, extra in cases:
+            argv = ["compare", *chosen, "--size", f"{SIZE[0]}x{SIZE[1]}", *extra]
+            command(argv)
+            renders_only(chosen)
+            base, full = [], []
+            for _ in range(args.repeats):
+                base.append(renders_only(chosen))
+                full.append(command(argv))
+            b, f = statistics.median(base), statistics.median(full)
+            print(f"  {label:<20} command {f * 1e3:7.1f} ms   renders only {b * 1e3:7.1f} ms   "
+                  f"outside renders {(f - b) / f * 100:5.1f}%")
 
 
 if __name__ == "__main__":

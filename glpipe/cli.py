@@ -147,6 +147,7 @@ def _compare(args) -> int:
 
     from concurrent.futures import ThreadPoolExecutor
 
+
     from .compare import compare
     from .render import render
     from .report import thumb_names, write_report
@@ -161,8 +162,24 @@ def _compare(args) -> int:
 
     rows, results = [], {}
     stems = _unique_stems(args.scenes)
-    # pictures are drawn and encoded on a second thread while the next scene renders
-    with ThreadPoolExecutor(max_workers=1) as writer:
+
+    def finish(name, stem, cpu, gpu, tolerance, seconds):
+        """Compare one scene's renders, then draw and write its pictures (on the worker thread)."""
+        t0 = time.perf_counter()
+        result = compare(cpu, gpu, tolerance)
+        metrics = result.metrics()
+        metrics["seconds"] = {**seconds, "compare": time.perf_counter() - t0}
+        targets = [args.output] if args.output else []
+        if args.out_dir:
+            targets.append(str(Path(args.out_dir) / f"{stem}.png"))
+        if args.report:
+            targets.append(str(Path(args.report) / f"{stem}.png"))
+        _write_pictures(result, stem, targets, args.report)
+        return name, stem, metrics
+
+    # the comparison and pictures of a scene are made on a second thread while the next scene
+    # renders; at most one scene waits for it, so memory stays bounded
+    with ThreadPoolExecutor(max_workers=1) as worker:
         pending = []
         for name, stem, scene in tqdm(list(zip(args.scenes, stems, scenes)), desc="compare", unit="scene",
                                       disable=None, leave=False, file=sys.stderr):
@@ -173,20 +190,16 @@ def _compare(args) -> int:
             t1 = time.perf_counter()
             cpu = render(scene, backend="cpu")
             t2 = time.perf_counter()
-            result = compare(cpu, gpu, _tolerance(args, scene))
-            metrics = result.metrics()
-            metrics["seconds"] = {"gpu": t1 - t0, "cpu": t2 - t1, "compare": time.perf_counter() - t2}
-            targets = [args.output] if args.output else []
-            if args.out_dir:
-                targets.append(str(Path(args.out_dir) / f"{stem}.png"))
+            tolerance = _tolerance(args, scene)
+            if len(pending) >= 2:
+                pending[-2].result()
+            pending.append(worker.submit(finish, name, stem, cpu, gpu, tolerance, {"gpu": t1 - t0, "cpu": t2 - t1}))
+        for job in pending:
+            name, stem, metrics = job.result()  # a failed write raises here
+            results[name] = metrics
             if args.report:
-                targets.append(str(Path(args.report) / f"{stem}.png"))
                 rows.append({"name": stem, "scene": name, "metrics": metrics, "composite": f"{stem}.png",
                              "thumbs": thumb_names(stem)})
-            pending.append(writer.submit(_write_pictures, result, stem, targets, args.report))
-            results[name] = metrics
-        for job in pending:
-            job.result()  # a failed write raises here
     _print_table(results)
     passed = all(m["passed"] for m in results.values())
     if args.json:

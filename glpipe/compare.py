@@ -26,7 +26,13 @@ MAGENTA = (255, 0, 255)      # covered in one image only (depth panel)
 
 @dataclass
 class Comparison:
-    """Metrics, verdict and pictures of one comparison. Colour metrics are in 8-bit steps."""
+    """Metrics, verdict and pictures of one comparison. Colour metrics are in 8-bit steps.
+
+    images: "a", "b" (H, W, 4) uint8; at the k pixels that differ, "differs" (k,) flat pixel
+    indices, "raw" (k, 4) uint8 |a - b|, "error" (k,) the compared error, "over" (k,) bool beyond
+    tolerance; "flip" (H, W) float32 FLIP error; with depth, "depth_diff" (H, W) float32 and
+    "only_one" (H, W) bool covered in one image only (else None).
+    """
 
     max_abs: int
     mean_abs: float
@@ -94,73 +100,141 @@ def channel_error(a: np.ndarray, b: np.ndarray, radius: int = 0) -> np.ndarray:
     return np.maximum(best_match(a, b), best_match(b, a))
 
 
+def deviation_at(a: np.ndarray, b: np.ndarray, ys: np.ndarray, xs: np.ndarray, radius: int) -> np.ndarray:
+    """(k,) int: ``channel_error`` with a position-deviation radius, only at pixels (ys, xs).
+
+    Where a and b are equal the error is 0 (the pixel matches itself), so only the differing
+    pixels need the search; the image border repeats its edge pixels, as channel_error pads.
+    """
+    height, width = a.shape[:2]
+    a = a.astype(np.int16)
+    b = b.astype(np.int16)
+    worst = np.zeros(len(ys), dtype=np.int16)
+    for src, other in ((a, b), (b, a)):
+        best = np.full(len(ys), np.iinfo(np.int16).max, dtype=np.int16)
+        here = src[ys, xs]
+        for dy in range(-radius, radius + 1):
+            for dx in range(-radius, radius + 1):
+                there = other[np.clip(ys + dy, 0, height - 1), np.clip(xs + dx, 0, width - 1)]
+                np.minimum(best, np.abs(here - there).max(axis=1), out=best)
+        np.maximum(worst, best, out=worst)
+    return worst
+
+
 def flip_support(ppd: float = FLIP_PPD) -> int:
     """Pixels from a difference within which FLIP's error can be non-zero.
 
-    FLIP's widest filter (the colour pipeline's contrast sensitivity filter) reaches
-    3 sqrt(0.04 / (2 pi^2)) ppd = 0.135 ppd pixels; one more for rounding.
+    FLIP's widest filter (the colour pipeline's contrast sensitivity filter) has the radius
+    ceil(3 sqrt(0.04 / (2 pi^2)) ppd): 10 pixels at 67 ppd. Measured: a one-pixel change moves
+    the error exactly that far, and a window with that margin gives the exact error (tests).
     """
-    return int(math.ceil(0.135 * ppd)) + 1
+    return int(math.ceil(3.0 * math.sqrt(0.04 / (2.0 * math.pi ** 2)) * ppd))
 
 
-def flip_error(a_rgb: np.ndarray, b_rgb: np.ndarray, ppd: float = FLIP_PPD):
+def flip_regions(ys: np.ndarray, xs: np.ndarray, shape, support: int) -> list[tuple[int, int, int, int]]:
+    """(y0, y1, x0, x1) boxes, together holding every pixel within ``support`` of a point.
+
+    Points are binned into cells one reach (2 support + 1) wide; occupied cells touching each
+    other (8-neighbours) form a group, and a group's box is its points' box grown by the support.
+    Points of different groups are more than a reach apart, so their FLIP windows never need
+    each other; a group may hold points a little farther apart, which costs time, not accuracy.
+    """
+    from scipy import ndimage
+
+    height, width = shape
+    cell = 2 * support + 1
+    occupied = np.zeros((height // cell + 1, width // cell + 1), dtype=bool)
+    cy, cx = ys // cell, xs // cell
+    occupied[cy, cx] = True
+    labels, count = ndimage.label(occupied, structure=np.ones((3, 3), dtype=bool))
+    group = labels[cy, cx] - 1
+    boxes = []
+    for g in range(count):
+        y, x = ys[group == g], xs[group == g]
+        boxes.append((max(int(y.min()) - support, 0), min(int(y.max()) + support + 1, height),
+                      max(int(x.min()) - support, 0), min(int(x.max()) + support + 1, width)))
+    return boxes
+
+
+def flip_windows(pairs: list, ppd: float = FLIP_PPD) -> list[np.ndarray]:
+    """FLIP error maps, each (h, w) float32, of (a, b) pairs of (h, w, 3) uint8 sRGB windows."""
+    import flip_evaluator
+
+    maps = []
+    for a, b in pairs:
+        a = a.astype(np.float32) / np.float32(255.0)
+        b = b.astype(np.float32) / np.float32(255.0)
+        part, _, _ = flip_evaluator.evaluate(a, b, "LDR", applyMagma=False, computeMeanError=False, parameters={"ppd": ppd})
+        maps.append(part[..., 0])
+    return maps
+
+
+def flip_error(a_rgb: np.ndarray, b_rgb: np.ndarray, ppd: float = FLIP_PPD, differs: np.ndarray | None = None):
     """(mean FLIP, (H, W) float32 error map) of two (H, W, 3) uint8 sRGB images, NVIDIA's FLIP.
 
     FLIP's error is zero farther than ``flip_support`` from every differing pixel (both images
-    are identical there), so only windows around clusters of differing pixels are evaluated:
-    each cluster's error region, plus the support again for the filters' inputs.
+    are identical there), so only windows around groups of differing pixels are evaluated:
+    each group's error region (``flip_regions``), plus the support again for the filters'
+    inputs. ``differs``: (H, W) bool of the pixels that differ, when the caller has it.
+    Cost: about 0.8 us per window pixel on two cores, so 1.3 ms for an isolated pixel's 41 x 41.
     """
-    import flip_evaluator
-    from scipy import ndimage
-
     height, width = a_rgb.shape[:2]
     error = np.zeros((height, width), dtype=np.float32)
-    differs = (a_rgb != b_rgb).any(axis=2)
-    if not differs.any():
+    if differs is None:
+        differs = (a_rgb != b_rgb).any(axis=2)
+    ys, xs = np.nonzero(differs)
+    if not len(ys):
         return 0.0, error
     support = flip_support(ppd)
-    # the square dilation as a separable maximum filter (much faster than binary_dilation)
-    reach = ndimage.maximum_filter(differs.view(np.uint8), size=2 * support + 1) > 0
-    labels, _ = ndimage.label(reach)
-    regions = [(s[0].start, s[0].stop, s[1].start, s[1].stop) for s in ndimage.find_objects(labels)]
+    regions = flip_regions(ys, xs, (height, width), support)
     windows = [(max(y0 - support, 0), min(y1 + support, height), max(x0 - support, 0), min(x1 + support, width))
                for y0, y1, x0, x1 in regions]
     if sum((y1 - y0) * (x1 - x0) for y0, y1, x0, x1 in windows) >= height * width:
         regions = windows = [(0, height, 0, width)]
-    a = a_rgb.astype(np.float32) / 255.0
-    b = b_rgb.astype(np.float32) / 255.0
-    for (y0, y1, x0, x1), (wy0, wy1, wx0, wx1) in zip(regions, windows):
-        part, _, _ = flip_evaluator.evaluate(np.ascontiguousarray(a[wy0:wy1, wx0:wx1]), np.ascontiguousarray(b[wy0:wy1, wx0:wx1]),
-                                             "LDR", applyMagma=False, computeMeanError=False, parameters={"ppd": ppd})
-        error[y0:y1, x0:x1] = part[y0 - wy0:y1 - wy0, x0 - wx0:x1 - wx0, 0]
+    pairs = [(np.ascontiguousarray(a_rgb[y0:y1, x0:x1]), np.ascontiguousarray(b_rgb[y0:y1, x0:x1])) for y0, y1, x0, x1 in windows]
+    maps = flip_windows(pairs, ppd)
+    for (y0, y1, x0, x1), (wy0, wy1, wx0, wx1), part in zip(regions, windows, maps):
+        error[y0:y1, x0:x1] = part[y0 - wy0:y1 - wy0, x0 - wx0:x1 - wx0]
     return float(error.mean()), error
 
 
 def compare(a, b, tolerance: Tolerance | None = None, labels=("CPU", "GPU")) -> Comparison:
-    """Compare ``a`` (reference) with ``b``: Frames (colour and depth) or plain uint8 images."""
+    """Compare ``a`` (reference) with ``b``: Frames (colour and depth) or plain uint8 images.
+
+    Renders that are compared agree almost everywhere, so the work is done at the pixels that
+    differ (found with one 32-bit comparison per pixel); every metric counts the equal pixels
+    as exact zeros.
+    """
     tol = tolerance or DEFAULT
-    ca, cb = _rgba(a), _rgba(b)
+    ca, cb = np.ascontiguousarray(_rgba(a)), np.ascontiguousarray(_rgba(b))
     if ca.shape != cb.shape:
         raise GlpipeError(f"cannot compare a {ca.shape[1]}x{ca.shape[0]} image with a {cb.shape[1]}x{cb.shape[0]} one: "
                           "expected the same size")
     height, width = ca.shape[:2]
     n = height * width
-    raw = np.maximum(ca, cb) - np.minimum(ca, cb)  # |a - b| without leaving uint8
-    error = channel_error(ca, cb, tol.radius) if tol.radius else raw.max(axis=2)
+    differs = ca.view(np.uint32)[..., 0] != cb.view(np.uint32)[..., 0]
+    where = np.flatnonzero(differs)
+    ys, xs = np.divmod(where, width)
+    pa, pb = ca.reshape(-1, 4)[where], cb.reshape(-1, 4)[where]
+    raw = np.maximum(pa, pb) - np.minimum(pa, pb)  # (k, 4) uint8 |a - b| at the differing pixels
+    error = deviation_at(ca, cb, ys, xs, tol.radius) if tol.radius else raw.max(axis=1)
     over = error > tol.channel
     pixels_over = int(np.count_nonzero(over))
-    squares = np.bincount(raw.ravel(), minlength=256).astype(np.float64)
-    mse = float(squares @ (np.arange(256, dtype=np.float64) ** 2)) / raw.size
+    counts = np.bincount(raw.ravel(), minlength=256).astype(np.float64)
+    counts[0] += 4 * (n - len(where))
+    steps = np.arange(256, dtype=np.float64)
+    mse = float(counts @ steps ** 2) / (4 * n)
     rmse = math.sqrt(mse)
     psnr = None if mse == 0 else 20 * math.log10(255.0 / rmse)
-    flip_mean, flip_map = flip_error(ca[..., :3], cb[..., :3])
+    flip_mean, flip_map = flip_error(ca[..., :3], cb[..., :3], differs=differs)
+    worst = int(error.max()) if len(where) else 0
 
     coverage_mismatch = depth_max = None
     depth_diff = only_one = None
     if hasattr(a, "depth") and hasattr(b, "depth"):
         cov_a, cov_b = a.depth < 1.0, b.depth < 1.0
         only_one = cov_a != cov_b
-        coverage_mismatch = int(only_one.sum())
+        coverage_mismatch = int(np.count_nonzero(only_one))
         both = cov_a & cov_b
         depth_diff = np.where(both, np.abs(a.depth - b.depth), np.float32(0.0))
         depth_max = float(depth_diff.max()) if both.any() else 0.0
@@ -169,8 +243,8 @@ def compare(a, b, tolerance: Tolerance | None = None, labels=("CPU", "GPU")) -> 
     failures = []
     if pixels_over > allowed:
         failures.append(f"{pixels_over} pixels differ by more than {tol.channel} (allowed {allowed})")
-    if int(error.max()) > tol.max_abs:
-        failures.append(f"a pixel differs by {int(error.max())} (at most {tol.max_abs} allowed)")
+    if worst > tol.max_abs:
+        failures.append(f"a pixel differs by {worst} (at most {tol.max_abs} allowed)")
     if coverage_mismatch is not None and coverage_mismatch > tol.coverage:
         failures.append(f"{coverage_mismatch} pixels covered in one image only (allowed {tol.coverage})")
     if depth_max is not None and depth_max > tol.depth:
@@ -178,12 +252,13 @@ def compare(a, b, tolerance: Tolerance | None = None, labels=("CPU", "GPU")) -> 
     if tol.flip_mean is not None and flip_mean > tol.flip_mean:
         failures.append(f"mean FLIP {flip_mean:.4g} (at most {tol.flip_mean:g} allowed)")
 
-    images = {"a": ca, "b": cb, "raw": raw, "error": error, "over": over, "flip": flip_map,
+    images = {"a": ca, "b": cb, "differs": where, "raw": raw, "error": error, "over": over, "flip": flip_map,
               "depth_diff": depth_diff, "only_one": only_one}
     return Comparison(
-        max_abs=int(raw.max()), mean_abs=float(squares @ np.arange(256, dtype=np.float64)) / raw.size, rmse=rmse, psnr=psnr, pixels_over_tol=pixels_over,
-        allowed_pixels=allowed, coverage_mismatch=coverage_mismatch, depth_max_abs=depth_max, flip_mean=flip_mean,
-        passed=not failures, failures=failures, tolerance=tol, size=(width, height), images=images, labels=tuple(labels))
+        max_abs=int(raw.max()) if len(where) else 0, mean_abs=float(counts @ steps) / (4 * n), rmse=rmse, psnr=psnr,
+        pixels_over_tol=pixels_over, allowed_pixels=allowed, coverage_mismatch=coverage_mismatch,
+        depth_max_abs=depth_max, flip_mean=flip_mean, passed=not failures, failures=failures, tolerance=tol,
+        size=(width, height), images=images, labels=tuple(labels))
 
 
 def load_image(path) -> np.ndarray:

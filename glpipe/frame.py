@@ -67,12 +67,48 @@ def _umask() -> int:
     return mask
 
 
-def write_png(path, rgba: np.ndarray) -> None:
-    """(H, W, 3|4) uint8 image to a PNG file, via a temporary file and a rename."""
-    from PIL import Image
+# PNG colour types by channel count: grey, grey + alpha, RGB, RGBA (PNG spec 11.2.2)
+PNG_COLOR_TYPES = {1: 0, 2: 4, 3: 2, 4: 6}
 
-    image = Image.fromarray(np.ascontiguousarray(rgba))
-    atomic_write(path, lambda handle: image.save(handle, format="PNG", compress_level=1))
+
+def encode_png(image: np.ndarray) -> bytes:
+    """A PNG file of an (H, W), (H, W, 1|2|3|4) uint8 image, quickly.
+
+    Every row uses PNG's "Up" filter (the byte-wise difference from the row above, formed in
+    numpy) and the rows are deflated by ISA-L (python-isal; zlib's deflate when it is absent):
+    a 3000 x 560 composite encodes in about 2 ms where Pillow's encoder takes 40.
+    """
+    try:
+        from isal import isal_zlib as deflate
+    except ImportError:  # the same stream, slower
+        import zlib as deflate
+    import struct
+    import zlib
+
+    pixels = np.ascontiguousarray(image, dtype=np.uint8)
+    if pixels.ndim == 2:
+        pixels = pixels[..., None]
+    height, width, channels = pixels.shape
+    if channels not in PNG_COLOR_TYPES or height == 0 or width == 0:
+        raise GlpipeError(f"cannot write a PNG of a {pixels.shape} array: expected (H, W, 1|2|3|4) uint8")
+    rows = pixels.reshape(height, width * channels)
+    filtered = np.empty((height, width * channels + 1), dtype=np.uint8)
+    filtered[:, 0] = 2                      # filter type Up; the first row's "above" is zeros
+    filtered[0, 1:] = rows[0]
+    np.subtract(rows[1:], rows[:-1], out=filtered[1:, 1:])  # uint8 arithmetic wraps modulo 256
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    header = struct.pack(">IIBBBBB", width, height, 8, PNG_COLOR_TYPES[channels], 0, 0, 0)
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", deflate.compress(filtered.tobytes(), 1))
+            + chunk(b"IEND", b""))
+
+
+def write_png(path, rgba: np.ndarray) -> None:
+    """(H, W, 3|4) uint8 image (or grey) to a PNG file, via a temporary file and a rename."""
+    data = encode_png(rgba)
+    atomic_write(path, lambda handle: handle.write(data))
 
 
 def write_npy(path, array: np.ndarray) -> None:

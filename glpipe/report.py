@@ -42,18 +42,36 @@ def magma_lut() -> np.ndarray:
     return np.clip(np.rint(lut * 255), 0, 255).astype(np.uint8)
 
 
+def filled(height: int, width: int, color) -> np.ndarray:
+    """(H, W, 3) uint8 of one colour (one row broadcast down: 50x faster than a 3-tuple fill)."""
+    row = np.empty((width, 3), dtype=np.uint8)
+    row[:] = color
+    picture = np.empty((height, width, 3), dtype=np.uint8)
+    picture[:] = row
+    return picture
+
+
+def _scatter(shape, where: np.ndarray, values, fill) -> np.ndarray:
+    """(H, W, 3) uint8 filled with ``fill``, with ``values`` at the flat pixel indices ``where``."""
+    picture = filled(*shape, fill)
+    picture.reshape(-1, 3)[where] = values
+    return picture
+
+
 def panels(result: Comparison) -> list[tuple[str, np.ndarray]]:
     """(caption, (H, W, 3) uint8) for every panel of a comparison, in display order."""
     im = result.images
     la, lb = result.labels
-    raw = im["raw"][..., :3].astype(np.int32)  # uint8 |a - b|
+    shape = im["a"].shape[:2]
+    where = im["differs"]
     scale = max(1, 255 // max(1, result.max_abs))
-    diff = np.clip(raw * scale, 0, 255).astype(np.uint8)
-    mask = np.empty(im["error"].shape + (3,), dtype=np.uint8)
-    mask[:] = GREEN_SAME
-    mask[im["error"] > 0] = GREEN_CLOSE
-    mask[im["over"]] = RED
-    flip_rgb = magma_lut()[np.clip(np.rint(im["flip"] * 255), 0, 255).astype(int)]
+    diff = _scatter(shape, where, np.minimum(im["raw"][:, :3].astype(np.int32) * scale, 255), 0)
+    marks = np.where(im["over"][:, None], np.array(RED, np.uint8), np.array(GREEN_CLOSE, np.uint8))
+    mask = _scatter(shape, where[im["error"] > 0], marks[im["error"] > 0], GREEN_SAME)
+    lut = magma_lut()
+    flip = im["flip"]
+    nonzero = np.flatnonzero(flip)
+    flip_rgb = _scatter(shape, nonzero, lut[np.clip(np.rint(flip.ravel()[nonzero] * 255), 0, 255).astype(int)], lut[0])
     out = [
         (la, im["a"][..., :3]),
         (lb, im["b"][..., :3]),
@@ -81,29 +99,34 @@ def _font(size: int):
 
 
 def composite_image(result: Comparison, title: str | None = None) -> np.ndarray:
-    """All panels side by side, scaled up by a whole factor when small, captioned, under a title."""
+    """All panels side by side, scaled up by a whole factor when small, captioned, under a title.
+
+    The canvas is a numpy array; only the two text strips (title, captions) are drawn by Pillow.
+    """
     from PIL import Image, ImageDraw
 
     items = panels(result)
     width, height = result.size
     zoom = max(1, math.ceil(MIN_PANEL_WIDTH / width)) if width < MIN_PANEL_WIDTH else 1
     pw, ph = width * zoom, height * zoom
-    canvas = Image.new("RGB", (len(items) * (pw + GAP) + GAP, TITLE_HEIGHT + CAPTION_HEIGHT + ph + GAP), BACKGROUND)
-    draw = ImageDraw.Draw(canvas)
+    canvas = filled(TITLE_HEIGHT + CAPTION_HEIGHT + ph + GAP, len(items) * (pw + GAP) + GAP, BACKGROUND)
+    strip = Image.new("RGB", (canvas.shape[1], TITLE_HEIGHT + CAPTION_HEIGHT), BACKGROUND)
+    draw = ImageDraw.Draw(strip)
     verdict = "PASSED" if result.passed else "FAILED"
     heading = f"{title + '   ' if title else ''}{verdict}   max |d| {result.max_abs}   over tolerance {result.pixels_over_tol}/{result.allowed_pixels}"
     if result.depth_max_abs is not None:
         heading += f"   max |dz| {result.depth_max_abs:.2g}   coverage mismatch {result.coverage_mismatch}"
     draw.text((GAP, 6), heading, fill=(120, 230, 120) if result.passed else (255, 110, 110), font=_font(15))
     caption_font = _font(13)
+    top = TITLE_HEIGHT + CAPTION_HEIGHT
     for k, (caption, picture) in enumerate(items):
         x = GAP + k * (pw + GAP)
-        tile = Image.fromarray(np.ascontiguousarray(picture))
         if zoom > 1:
-            tile = tile.resize((pw, ph), Image.NEAREST)
-        canvas.paste(tile, (x, TITLE_HEIGHT + CAPTION_HEIGHT))
+            picture = np.repeat(np.repeat(picture, zoom, axis=0), zoom, axis=1)
+        canvas[top:top + ph, x:x + pw] = picture
         draw.text((x, TITLE_HEIGHT + 3), _fit(draw, caption, caption_font, pw), fill=TEXT, font=caption_font)
-    return np.asarray(canvas)
+    canvas[:top] = np.asarray(strip)
+    return canvas
 
 
 def _fit(draw, text: str, font, width: int) -> str:

@@ -9,7 +9,7 @@ import pytest
 from PIL import Image
 
 import glpipe
-from glpipe.compare import channel_error, compare, flip_error
+from glpipe.compare import channel_error, compare, deviation_at, flip_error
 from glpipe.frame import Frame
 from glpipe.tolerances import DEFAULT, EXACT
 from conftest import SCENES, run_cli
@@ -127,6 +127,40 @@ def test_flip_regions_equal_full_evaluation():
     assert mean > 0
     assert abs(mean - full_mean) < 1e-6
     assert np.abs(error - full[..., 0]).max() < 1e-5
+
+
+def test_flip_of_scattered_and_clustered_differences_equals_full_evaluation():
+    """Many groups of windows (isolated pixels, pairs just within and beyond a reach, a block,
+    pixels at the borders): the map and mean are those of one evaluation of the whole image."""
+    import flip_evaluator
+
+    rng = np.random.default_rng(4)
+    a = rng.integers(0, 256, (150, 230, 3), dtype=np.uint8)
+    b = a.copy()
+    # FLIP reaches 10 pixels at 67 ppd: pairs 20, 21 and 22 pixels apart, a diagonal pair, borders
+    points = [(0, 0), (149, 229), (0, 120), (75, 0), (40, 40), (40, 60), (40, 81), (40, 103), (90, 90), (91, 91)]
+    points += [tuple(p) for p in rng.integers((0, 0), (150, 230), (25, 2))]
+    for y, x in points:
+        b[y, x] = 255 - b[y, x]
+    b[100:110, 150:170] = rng.integers(0, 256, (10, 20, 3))
+    mean, error = flip_error(a, b)
+    full, full_mean, _ = flip_evaluator.evaluate(a.astype(np.float32) / 255, b.astype(np.float32) / 255, "LDR",
+                                                 applyMagma=False, parameters={"ppd": 67.0})
+    assert (error > 0).sum() > 5000
+    assert abs(mean - full_mean) < 1e-6 and np.abs(error - full[..., 0]).max() < 1e-5
+
+
+@pytest.mark.parametrize("radius", [1, 2])
+def test_deviation_at_differing_pixels_equals_the_whole_image_search(radius):
+    rng = np.random.default_rng(radius)
+    a = rng.integers(0, 256, (30, 40, 4), dtype=np.uint8)
+    b = a.copy()
+    b[rng.random((30, 40)) < 0.2] += np.uint8(3)
+    b[:, 10:] = a[:, 9:-1]  # a shifted part
+    ys, xs = np.nonzero((a != b).any(axis=2))
+    full = channel_error(a, b, radius)
+    assert full.max() > 0 and (full[(a == b).all(axis=2)] == 0).all()
+    assert np.array_equal(deviation_at(a, b, ys, xs, radius), full[ys, xs])
 
 
 def test_mismatched_sizes_are_an_error():

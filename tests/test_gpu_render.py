@@ -1,6 +1,7 @@
 """Orientation, culling, depth test, CLI, atomic writes, size limits, mesh files, reuse, OSMesa."""
 from __future__ import annotations
 
+import io
 import json
 
 import numpy as np
@@ -163,22 +164,50 @@ def test_cli_bad_size_argument(tmp_path):
 
 
 def test_atomic_png_write_keeps_old_file_on_failure(tmp_path, monkeypatch):
-    from PIL import Image as PILImage
-
-    from glpipe.frame import write_png
+    from glpipe import frame
 
     path = tmp_path / "keep.png"
     path.write_bytes(b"old contents")
+    real_fdopen = frame.os.fdopen
 
-    def broken_save(self, handle, *args, **kwargs):
-        handle.write(b"\x89PNG half written")
-        raise OSError(28, "No space left on device")
+    class DiskFull:
+        """A file that takes a few bytes, then fails as a full disk does."""
 
-    monkeypatch.setattr(PILImage.Image, "save", broken_save)
-    with pytest.raises(glpipe.GlpipeError, match="keep.png: cannot write"):
-        write_png(path, np.zeros((2, 2, 4), np.uint8))
+        def __init__(self, handle):
+            self.handle = handle
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            self.handle.close()
+
+        def write(self, data):
+            self.handle.write(data[:8])
+            raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(frame.os, "fdopen", lambda fd, mode: DiskFull(real_fdopen(fd, mode)))
+    with pytest.raises(glpipe.GlpipeError, match="keep.png: cannot write: No space left on device"):
+        frame.write_png(path, np.zeros((2, 2, 4), np.uint8))
+    monkeypatch.undo()
     assert path.read_bytes() == b"old contents"
     assert [p.name for p in tmp_path.iterdir()] == ["keep.png"]
+
+
+def test_png_encoder_round_trips_through_pillow():
+    """glpipe's own PNG writer (Up filter, ISA-L deflate) decodes, in Pillow, to the same pixels."""
+    from PIL import Image as PILImage
+
+    from glpipe.frame import encode_png
+
+    rng = np.random.default_rng(3)
+    for shape, mode in (((7, 5), "L"), ((3, 9, 2), "LA"), ((17, 4, 3), "RGB"), ((33, 65, 4), "RGBA"), ((1, 1, 4), "RGBA")):
+        pixels = rng.integers(0, 256, shape, dtype=np.uint8)
+        with PILImage.open(io.BytesIO(encode_png(pixels))) as image:
+            assert image.mode == mode and image.size == (shape[1], shape[0])
+            assert np.array_equal(np.asarray(image).reshape(shape), pixels)
+    with pytest.raises(glpipe.GlpipeError, match="expected"):
+        encode_png(np.zeros((2, 2, 5), np.uint8))
 
 
 def test_info_json():
