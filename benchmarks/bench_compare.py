@@ -80,7 +80,9 @@ def main():
             print(f"{name:<16} {med['gpu'] * 1e3:6.1f}ms {med['cpu'] * 1e3:6.1f}ms {med['metrics+FLIP'] * 1e3:11.1f}ms "
                   f"{med['composite+PNG'] * 1e3:12.1f}ms {outside / sum(med.values()) * 100:15.1f}%")
         print("\nglpipe compare, in process and warm, against loading + rendering the same scenes (medians):")
-        cases = [("1 scene, -o", paths[:1], ["-o", str(Path(folder) / "one.png")]),
+        cases = [("1 scene, no picture", paths[:1], []),
+                 ("1 scene, -o", paths[:1], ["-o", str(Path(folder) / "one.png")]),
+                 ("4 scenes, no picture", paths, []),
                  ("4 scenes, --out-dir", paths, ["--out-dir", folder]),
                  ("4 scenes, --report", paths, ["--report", str(Path(folder) / "report")])]
         for label, chosen, extra in cases:

@@ -211,15 +211,16 @@ def _compare(args) -> int:
 
 def _write_pictures(result, stem: str, targets: list, report_dir) -> None:
     from .frame import write_png
-    from .report import write_thumbs
+    from .report import composite_image, panels, write_thumbs
 
+    items = panels(result) if targets or report_dir else []
     if targets:
-        picture = result.composite(title=stem)
+        picture = composite_image(result, stem, items)
         for target in targets:
             Path(target).parent.mkdir(parents=True, exist_ok=True)
             write_png(target, picture)
     if report_dir:
-        write_thumbs(report_dir, stem, result)
+        write_thumbs(report_dir, stem, result, items)
 
 
 def _unique_stems(names) -> list[str]:

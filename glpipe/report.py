@@ -98,14 +98,15 @@ def _font(size: int):
         return ImageFont.load_default()
 
 
-def composite_image(result: Comparison, title: str | None = None) -> np.ndarray:
+def composite_image(result: Comparison, title: str | None = None, items: list | None = None) -> np.ndarray:
     """All panels side by side, scaled up by a whole factor when small, captioned, under a title.
 
     The canvas is a numpy array; only the two text strips (title, captions) are drawn by Pillow.
+    ``items``: the comparison's ``panels``, when the caller has them already.
     """
     from PIL import Image, ImageDraw
 
-    items = panels(result)
+    items = items or panels(result)
     width, height = result.size
     zoom = max(1, math.ceil(MIN_PANEL_WIDTH / width)) if width < MIN_PANEL_WIDTH else 1
     pw, ph = width * zoom, height * zoom
@@ -206,9 +207,9 @@ def thumb_names(stem: str) -> list[str]:
     return [f"{stem}.{kind}.png" for kind in THUMBS]
 
 
-def write_thumbs(folder, stem: str, result: Comparison) -> list[str]:
+def write_thumbs(folder, stem: str, result: Comparison, items: list | None = None) -> list[str]:
     """Write the thumbnails of ``thumb_names`` (full-size panels; the page scales them)."""
-    items = panels(result)
+    items = items or panels(result)
     names = thumb_names(stem)
     for name, (_, picture) in zip(names, (items[0], items[1], items[3])):
         write_png(Path(folder) / name, picture)
