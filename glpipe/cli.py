@@ -113,7 +113,7 @@ def _render(args) -> int:
     scene = load_scene(args.scene)
     frame = render(scene, backend=args.backend, size=args.size, gl=args.gl)
     for target in filter(None, (args.output, args.depth_out)):
-        Path(target).parent.mkdir(parents=True, exist_ok=True)
+        _make_folder(Path(target).parent)
     frame.save(args.output, args.depth_out)
     return 0
 
@@ -134,10 +134,18 @@ def _info(args) -> int:
     return 0
 
 
+def _make_folder(folder: Path) -> None:
+    """Create an output folder (and its parents); one clear line when that is impossible."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise GlpipeError(f"{folder}: cannot create the output folder: {exc.strerror or exc}") from None
+
+
 def _write_json(path, data) -> None:
     from .frame import atomic_write
 
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    _make_folder(Path(path).parent)
     text = json.dumps(data, indent=2, allow_nan=False) + "\n"
     atomic_write(path, lambda handle: handle.write(text.encode("utf-8")))
 
@@ -157,7 +165,7 @@ def _compare(args) -> int:
         raise GlpipeError(f"-o/--output takes one scene, got {len(args.scenes)}: use --out-dir DIR for several")
     scenes = [load_scene(name) for name in args.scenes]  # every input checked before any work
     for folder in filter(None, (args.out_dir, args.report)):
-        Path(folder).mkdir(parents=True, exist_ok=True)
+        _make_folder(Path(folder))
     from tqdm import tqdm
 
     rows, results = [], {}
@@ -217,7 +225,7 @@ def _write_pictures(result, stem: str, targets: list, report_dir) -> None:
     if targets:
         picture = composite_image(result, stem, items)
         for target in targets:
-            Path(target).parent.mkdir(parents=True, exist_ok=True)
+            _make_folder(Path(target).parent)
             write_png(target, picture)
     if report_dir:
         write_thumbs(report_dir, stem, result, items)
@@ -255,7 +263,7 @@ def _diff(args) -> int:
     result = compare(a, b, _tolerance(args), labels=(Path(args.a).name, Path(args.b).name))
     metrics = result.metrics()
     if args.output:
-        Path(args.output).parent.mkdir(parents=True, exist_ok=True)
+        _make_folder(Path(args.output).parent)
         write_png(args.output, result.composite(title=f"{Path(args.a).name} vs {Path(args.b).name}"))
     if args.json:
         _write_json(args.json, {"a": args.a, "b": args.b, **metrics})
@@ -285,7 +293,7 @@ def _play_once(args) -> None:
         name, value = parse_uniform(text)
         pg.uniforms[name] = value
     out = args.output
-    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    _make_folder(Path(out).parent)
     if args.frames == 1 and "%" not in out:
         write_png(out, pg.render(time=args.time, fps=args.fps, mouse=mouse))
         return

@@ -245,3 +245,14 @@ def test_diff_cli(tmp_path):
     assert size.returncode == 2 and "small.png" in size.stderr and "64x48" in size.stderr
     broken = run_cli("diff", tmp_path / "a.png", tmp_path / "text.png")
     assert broken.returncode == 2 and "text.png: cannot read image" in broken.stderr and "Traceback" not in broken.stderr
+
+
+def test_output_folder_that_cannot_be_made_is_exit_2(tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    for option in ("--out-dir", "--report"):
+        result = run_cli("compare", SCENES / "phong_sphere.toml", "--size", "32x32", option, blocker / "out")
+        assert result.returncode == 2 and "Traceback" not in result.stderr
+        assert "a-file/out: cannot create the output folder: Not a directory" in result.stderr.strip().splitlines()[-1]
+    result = run_cli("render", SCENES / "phong_sphere.toml", "--size", "32x32", "-o", blocker / "x.png")
+    assert result.returncode == 2 and "cannot create the output folder" in result.stderr
