@@ -54,7 +54,8 @@ class LevelTable:
 
     texels  : (sum w_k h_k, 4) float32   level after level, rows flattened
     offset  : (L,) int64                 where level k starts in ``texels``
-    width, height : (L,) int64 and float32 copies of the sizes (the float32 ones scale s and t)
+    width, height : (L,) int64        the levels' sizes
+    width_f, height_f : (L,) float32  the same sizes as float32, which scale s and t
     """
 
     texels: np.ndarray
