@@ -134,6 +134,15 @@ def _info(args) -> int:
     return 0
 
 
+def _progress(items: list, desc: str, unit: str):
+    """A progress bar on a terminal for more than one item (tqdm is imported only then)."""
+    if len(items) < 2 or not sys.stderr.isatty():
+        return items
+    from tqdm import tqdm
+
+    return tqdm(items, desc=desc, unit=unit, leave=False, file=sys.stderr)
+
+
 def _make_folder(folder: Path) -> None:
     """Create an output folder (and its parents); one clear line when that is impossible."""
     try:
@@ -166,8 +175,6 @@ def _compare(args) -> int:
     scenes = [load_scene(name) for name in args.scenes]  # every input checked before any work
     for folder in filter(None, (args.out_dir, args.report)):
         _make_folder(Path(folder))
-    from tqdm import tqdm
-
     rows, results = [], {}
     stems = _unique_stems(args.scenes)
 
@@ -182,15 +189,16 @@ def _compare(args) -> int:
             targets.append(str(Path(args.out_dir) / f"{stem}.png"))
         if args.report:
             targets.append(str(Path(args.report) / f"{stem}.png"))
+        t1 = time.perf_counter()
         _write_pictures(result, stem, targets, args.report)
+        metrics["seconds"]["pictures"] = time.perf_counter() - t1
         return name, stem, metrics
 
     # the comparison and pictures of a scene are made on a second thread while the next scene
     # renders; at most one scene waits for it, so memory stays bounded
     with ThreadPoolExecutor(max_workers=1) as worker:
         pending = []
-        for name, stem, scene in tqdm(list(zip(args.scenes, stems, scenes)), desc="compare", unit="scene",
-                                      disable=None, leave=False, file=sys.stderr):
+        for name, stem, scene in _progress(list(zip(args.scenes, stems, scenes)), "compare", "scene"):
             if args.size:
                 scene = scene.with_size(args.size)
             t0 = time.perf_counter()

@@ -131,6 +131,32 @@ def flip_support(ppd: float = FLIP_PPD) -> int:
     return int(math.ceil(3.0 * math.sqrt(0.04 / (2.0 * math.pi ** 2)) * ppd))
 
 
+def connected_cells(occupied: np.ndarray) -> np.ndarray:
+    """(h, w) int labels 1..n of the 8-connected groups of True cells, 0 elsewhere.
+
+    Each cell takes the smallest label among itself and its occupied neighbours until nothing
+    changes. The grids here are small (a cell per 21 x 21 pixels), so this is a few numpy
+    passes, where importing scipy.ndimage would cost 160 ms of every command's start.
+    """
+    h, w = occupied.shape
+    big = h * w + 1
+    labels = np.where(occupied, np.arange(1, big, dtype=np.int64).reshape(h, w), big)
+    while True:
+        padded = np.pad(labels, 1, constant_values=big)
+        lowest = labels.copy()
+        for dy in range(3):
+            for dx in range(3):
+                np.minimum(lowest, padded[dy:dy + h, dx:dx + w], out=lowest)
+        lowest = np.where(occupied, lowest, big)
+        if np.array_equal(lowest, labels):
+            break
+        labels = lowest
+    roots = np.unique(labels[occupied])
+    dense = np.zeros((h, w), dtype=np.int64)
+    dense[occupied] = np.searchsorted(roots, labels[occupied]) + 1
+    return dense
+
+
 def flip_regions(ys: np.ndarray, xs: np.ndarray, shape, support: int) -> list[tuple[int, int, int, int]]:
     """(y0, y1, x0, x1) boxes, together holding every pixel within ``support`` of a point.
 
@@ -139,17 +165,15 @@ def flip_regions(ys: np.ndarray, xs: np.ndarray, shape, support: int) -> list[tu
     Points of different groups are more than a reach apart, so their FLIP windows never need
     each other; a group may hold points a little farther apart, which costs time, not accuracy.
     """
-    from scipy import ndimage
-
     height, width = shape
     cell = 2 * support + 1
     occupied = np.zeros((height // cell + 1, width // cell + 1), dtype=bool)
     cy, cx = ys // cell, xs // cell
     occupied[cy, cx] = True
-    labels, count = ndimage.label(occupied, structure=np.ones((3, 3), dtype=bool))
-    group = labels[cy, cx] - 1
+    labels = connected_cells(occupied)
+    group = labels[cy, cx]
     boxes = []
-    for g in range(count):
+    for g in np.unique(group):
         y, x = ys[group == g], xs[group == g]
         boxes.append((max(int(y.min()) - support, 0), min(int(y.max()) + support + 1, height),
                       max(int(x.min()) - support, 0), min(int(x.max()) + support + 1, width)))

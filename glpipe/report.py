@@ -21,24 +21,26 @@ TEXT = (230, 232, 235)
 
 @functools.lru_cache(maxsize=1)
 def magma_lut() -> np.ndarray:
-    """(256, 3) uint8: FLIP's own magma colour map, read back from flip_evaluator once."""
+    """(256, 3) uint8: FLIP's own magma colour map, read back from flip_evaluator once.
+
+    A one-row ramp against its inverse gives errors across [0, 1]; FLIP colours an error e by
+    entry rint(255 e) (every pixel of a bucket gets the same colour), so each bucket seen gives
+    its entry exactly, and the few unseen entries are interpolated.
+    """
     import flip_evaluator
 
     ramp = np.linspace(0.0, 1.0, 1024, dtype=np.float32)
-    a = np.repeat(np.repeat(ramp[None, :, None], 8, axis=0), 3, axis=2)
+    a = np.ascontiguousarray(np.broadcast_to(ramp[None, :, None], (1, len(ramp), 3)))
     b = np.ascontiguousarray(1.0 - a)
     values, _, _ = flip_evaluator.evaluate(a, b, "LDR", applyMagma=False, computeMeanError=False)
     colors, _, _ = flip_evaluator.evaluate(a, b, "LDR", applyMagma=True, computeMeanError=False)
     index = np.clip(np.rint(values[..., 0].ravel() * 255), 0, 255).astype(int)
-    lut = np.zeros((256, 3))
-    seen = np.zeros(256, dtype=bool)
-    flat = colors.reshape(-1, 3)
-    for i in np.unique(index):
-        lut[i] = flat[index == i].mean(axis=0)
-        seen[i] = True
-    known = np.flatnonzero(seen)
+    counts = np.bincount(index, minlength=256)
+    seen = np.flatnonzero(counts)
+    lut = np.empty((256, 3))
     for c in range(3):
-        lut[:, c] = np.interp(np.arange(256), known, lut[known, c])
+        sums = np.bincount(index, weights=colors.reshape(-1, 3)[:, c], minlength=256)
+        lut[:, c] = np.interp(np.arange(256), seen, sums[seen] / counts[seen])
     return np.clip(np.rint(lut * 255), 0, 255).astype(np.uint8)
 
 

@@ -256,3 +256,58 @@ def test_output_folder_that_cannot_be_made_is_exit_2(tmp_path):
         assert "a-file/out: cannot create the output folder: Not a directory" in result.stderr.strip().splitlines()[-1]
     result = run_cli("render", SCENES / "phong_sphere.toml", "--size", "32x32", "-o", blocker / "x.png")
     assert result.returncode == 2 and "cannot create the output folder" in result.stderr
+
+
+def test_connected_cells_by_hand():
+    from glpipe.compare import connected_cells
+
+    grid = np.array([[1, 1, 0, 0, 1],
+                     [0, 0, 0, 0, 1],
+                     [0, 1, 0, 0, 0],
+                     [1, 0, 0, 1, 1],
+                     [0, 0, 1, 0, 0]], dtype=bool)
+    labels = connected_cells(grid)
+    # 8-connected: the top-left pair, the right column pair, the diagonal chain (2,1)-(3,0),
+    # and (3,3)-(3,4)-(4,2) through the diagonal (4,2)-(3,3)
+    groups = {frozenset(zip(*np.nonzero(labels == k))) for k in range(1, labels.max() + 1)}
+    assert groups == {frozenset({(0, 0), (0, 1)}), frozenset({(0, 4), (1, 4)}), frozenset({(2, 1), (3, 0)}),
+                      frozenset({(3, 3), (3, 4), (4, 2)})}
+    assert (labels[~grid] == 0).all()
+    spiral = np.zeros((9, 9), dtype=bool)  # one long snake: many passes of the propagation
+    spiral[0, :] = spiral[:, 8] = spiral[8, :] = spiral[2:, 0] = spiral[2, :7] = spiral[2:7, 6] = True
+    assert connected_cells(spiral).max() == 1
+
+
+def test_progress_bar_on_a_terminal_only():
+    """On a terminal, comparing several scenes shows tqdm's bar on stderr; piped, stderr stays clean."""
+    import fcntl
+    import os
+    import select
+    import struct
+    import subprocess
+    import sys
+    import termios
+
+    scenes = [SCENES / "phong_sphere.toml", SCENES / "trefoil.toml"]
+    primary, secondary = os.openpty()
+    fcntl.ioctl(secondary, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # a 100-column terminal
+    seen = b""
+    try:
+        process = subprocess.Popen([sys.executable, "-m", "glpipe", "compare", *map(str, scenes), "--size", "32x32"],
+                                   stdout=subprocess.DEVNULL, stderr=secondary)
+        os.close(secondary)
+        while True:  # read while the command runs: reading fails (EIO) once its end is closed
+            if select.select([primary], [], [], 0.2)[0]:
+                try:
+                    seen += os.read(primary, 65536)
+                except OSError:
+                    break
+            elif process.poll() is not None:
+                break
+        process.wait(timeout=120)
+    finally:
+        os.close(primary)
+    assert process.returncode == 0
+    assert b"compare" in seen and b"scene" in seen and b"2/2" in seen
+    piped = run_cli("compare", *scenes, "--size", "32x32")
+    assert piped.returncode == 0 and piped.stderr == ""

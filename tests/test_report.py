@@ -55,3 +55,25 @@ def test_report_in_headless_chromium(report, tmp_path):
     # thumbnails loaded: a block of the phong sphere's red appears somewhere on the page
     sphere = (shot[..., 0] > 150) & (shot[..., 1] < 80) & (shot[..., 2] < 80)
     assert sphere.sum() > 200
+
+
+def test_magma_lut_is_flips_own_colour_map():
+    """Every entry read back reproduces FLIP's colour for errors in its bucket; the map runs
+    from near black to near white through magma's purple and orange."""
+    import flip_evaluator
+
+    from glpipe.report import magma_lut
+
+    lut = magma_lut()
+    assert lut.shape == (256, 3) and lut.dtype == np.uint8
+    rng = np.random.default_rng(0)
+    a = rng.random((24, 24, 3), dtype=np.float32)
+    b = np.ascontiguousarray(np.clip(a + rng.normal(0, 0.3, a.shape), 0, 1).astype(np.float32))
+    values, _, _ = flip_evaluator.evaluate(a, b, "LDR", applyMagma=False, computeMeanError=False)
+    colors, _, _ = flip_evaluator.evaluate(a, b, "LDR", applyMagma=True, computeMeanError=False)
+    index = np.clip(np.rint(values[..., 0] * 255), 0, 255).astype(int)
+    ours = lut[index].astype(int)
+    theirs = np.rint(colors * 255).astype(int)
+    assert np.abs(ours - theirs).max() <= 1
+    assert lut[0].max() < 20 and lut[255].astype(int).sum() > 600  # near black at 0, pale yellow at 1
+    assert lut[128, 0] > lut[128, 1]  # magma's middle is red-purple
