@@ -7,7 +7,9 @@ process, so that noise hits both sides alike:
 2. the command itself (``glpipe.cli.main``, warm, in this process) against its baseline, a loop
    that only loads and renders the same scenes with both backends; runs alternate and the
    medians give the share of the command's time that is not rendering:
-   (command - renders only) / command.
+   (command - renders only) / command;
+3. the same as whole processes, as a user runs them: ``python -m glpipe compare`` against a
+   process that imports glpipe, loads the scenes and renders them with both backends.
 
     .venv/bin/python benchmarks/bench_compare.py [--repeats 7]
 """
@@ -17,6 +19,7 @@ import argparse
 import contextlib
 import io
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -96,6 +99,37 @@ def main():
             b, f = statistics.median(base), statistics.median(full)
             print(f"  {label:<20} command {f * 1e3:7.1f} ms   renders only {b * 1e3:7.1f} ms   "
                   f"outside renders {(f - b) / f * 100:5.1f}%")
+        whole_processes(paths, folder, args.repeats)
+
+
+RENDERS_ONLY = """
+import sys
+import glpipe
+for path in sys.argv[1:]:
+    scene = glpipe.load_scene(path).with_size((512, 512))
+    glpipe.render(scene, backend="gpu")
+    glpipe.render(scene, backend="cpu")
+"""
+
+
+def process(argv):
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, *argv], check=True, capture_output=True, cwd=ROOT)
+    return time.perf_counter() - t0
+
+
+def whole_processes(paths, folder, repeats):
+    print("\nwhole processes, as a user runs them (medians):")
+    cases = [("1 scene, no picture", paths[:1], []),
+             ("1 scene, -o", paths[:1], ["-o", str(Path(folder) / "one.png")]),
+             ("4 scenes, --out-dir", paths, ["--out-dir", folder])]
+    for label, chosen, extra in cases:
+        base, full = [], []
+        for _ in range(repeats):
+            base.append(process(["-c", RENDERS_ONLY, *chosen]))
+            full.append(process(["-m", "glpipe", "compare", *chosen, "--size", "512x512", *extra]))
+        b, f = statistics.median(base), statistics.median(full)
+        print(f"  {label:<20} command {f:6.3f} s   renders-only process {b:6.3f} s   outside renders {(f - b) / f * 100:5.1f}%")
 
 
 if __name__ == "__main__":

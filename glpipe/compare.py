@@ -151,10 +151,9 @@ def connected_cells(occupied: np.ndarray) -> np.ndarray:
         if np.array_equal(lowest, labels):
             break
         labels = lowest
-    roots = np.unique(labels[occupied])
-    dense = np.zeros((h, w), dtype=np.int64)
-    dense[occupied] = np.searchsorted(roots, labels[occupied]) + 1
-    return dense
+    # renumber the surviving labels 1..n (np.unique would import numpy.ma: 8 ms of a cold start)
+    renumber = np.cumsum(np.bincount(labels[occupied], minlength=big) > 0)
+    return np.where(occupied, renumber[np.minimum(labels, big - 1)], 0)
 
 
 def flip_regions(ys: np.ndarray, xs: np.ndarray, shape, support: int) -> list[tuple[int, int, int, int]]:
@@ -173,7 +172,7 @@ def flip_regions(ys: np.ndarray, xs: np.ndarray, shape, support: int) -> list[tu
     labels = connected_cells(occupied)
     group = labels[cy, cx]
     boxes = []
-    for g in np.unique(group):
+    for g in range(1, int(labels.max()) + 1):
         y, x = ys[group == g], xs[group == g]
         boxes.append((max(int(y.min()) - support, 0), min(int(y.max()) + support + 1, height),
                       max(int(x.min()) - support, 0), min(int(x.max()) + support + 1, width)))

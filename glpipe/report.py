@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import functools
-import html
 import math
 from pathlib import Path
 
@@ -91,6 +90,7 @@ def panels(result: Comparison) -> list[tuple[str, np.ndarray]]:
     return out
 
 
+@functools.lru_cache(maxsize=4)
 def _font(size: int):
     from PIL import ImageFont
 
@@ -154,6 +154,8 @@ def write_report(folder, rows: list[dict]) -> Path:
     rows: dicts with "name", "scene", "metrics" (Comparison.metrics()), "composite" (file name in
     ``folder``), "thumbs" (list of file names) and "seconds" (dict of timings).
     """
+    import html
+
     folder = Path(folder)
     ordered = sorted(rows, key=lambda r: (r["metrics"]["passed"], -r["metrics"]["pixels_over_tol"],
                                           -(r["metrics"]["flip_mean"] or 0.0), r["name"]))
