@@ -9,7 +9,8 @@ process, so that noise hits both sides alike:
    medians give the share of the command's time that is not rendering:
    (command - renders only) / command;
 3. the same as whole processes, as a user runs them: ``python -m glpipe compare`` against a
-   process that imports glpipe, loads the scenes and renders them with both backends.
+   process that imports glpipe, loads the scenes and renders them with both backends;
+4. over every shipped scene at 512x512: the renders, ``compare()``, and FLIP alone.
 
     .venv/bin/python benchmarks/bench_compare.py [--repeats 7]
 """
@@ -100,6 +101,7 @@ def main():
             print(f"  {label:<20} command {f * 1e3:7.1f} ms   renders only {b * 1e3:7.1f} ms   "
                   f"outside renders {(f - b) / f * 100:5.1f}%")
         whole_processes(paths, folder, args.repeats)
+    flip_share()
 
 
 RENDERS_ONLY = """
@@ -130,6 +132,25 @@ def whole_processes(paths, folder, repeats):
             full.append(process(["-m", "glpipe", "compare", *chosen, "--size", "512x512", *extra]))
         b, f = statistics.median(base), statistics.median(full)
         print(f"  {label:<20} command {f:6.3f} s   renders-only process {b:6.3f} s   outside renders {(f - b) / f * 100:5.1f}%")
+
+
+def flip_share():
+    from glpipe.compare import flip_error
+
+    renders = comparing = flipping = 0.0
+    paths = sorted((ROOT / "scenes").glob("*.toml"))
+    for path in paths:
+        scene = glpipe.load_scene(path).with_size(SIZE)
+        t0 = time.perf_counter()
+        gpu, cpu = glpipe.render(scene, backend="gpu"), glpipe.render(scene, backend="cpu")
+        t1 = time.perf_counter()
+        compare(cpu, gpu)
+        t2 = time.perf_counter()
+        flip_error(cpu.color[..., :3].copy(), gpu.color[..., :3].copy())
+        t3 = time.perf_counter()
+        renders, comparing, flipping = renders + t1 - t0, comparing + t2 - t1, flipping + t3 - t2
+    print(f"\nall {len(paths)} shipped scenes at 512x512, once each: renders {renders:.2f} s, compare() "
+          f"{comparing:.2f} s; FLIP alone, timed again on its own: {flipping:.2f} s")
 
 
 if __name__ == "__main__":
