@@ -93,13 +93,32 @@ def test_wrap_modes_match_gpu(gpu, tmp_path, wrap):
 
 def test_bilinear_between_texel_centres():
     texture = load_texture(SCENES / "assets" / "bricks.png")
-    level = texture.levels[0].astype(np.float64) / 255
+    level = texture.levels[0].astype(int)
     st = np.array([[10.75 / 256, 20.25 / 256]], dtype=np.float32)  # a quarter way between centres
     got = sample(Sampler(texture, "linear", "repeat"), st)[0]
-    # centres at 10.5 and 11.5 (weight 0.25 on 11), 19.5 and 20.5 (weight 0.75 on 20)
-    expected = (0.75 * 0.25 * level[19, 10] + 0.25 * 0.25 * level[19, 11] + 0.75 * 0.75 * level[20, 10]
-                + 0.25 * 0.75 * level[20, 11])
-    assert np.abs(got - expected).max() < 1e-5
+    # centres at 10.5 and 11.5 (weight 0.25 = 64/256 on column 11), 19.5 and 20.5 (0.75 = 192/256
+    # on row 20); each interpolation in 8-bit fixed point, rounded, along s first
+    lerp = lambda x, y, w: x + (((y - x) * w + 128) >> 8)
+    expected = lerp(lerp(level[19, 10], level[19, 11], 64), lerp(level[20, 10], level[20, 11], 64), 192)
+    assert np.array_equal(np.rint(got * 255).astype(int), expected)
+    # and within one 8-bit step of the spec's real-number weights
+    real = (0.75 * 0.25 * level[19, 10] + 0.25 * 0.25 * level[19, 11] + 0.75 * 0.75 * level[20, 10]
+            + 0.25 * 0.75 * level[20, 11]) / 255
+    assert np.abs(got - real).max() <= 1 / 255
+
+
+def test_bilinear_magnification_is_the_gpus_bytes(gpu, tmp_path):
+    """A random 2x2 texture stretched over a whole frame at a size whose pixel centres never fall
+    on a 1/256 texel step: every weight and every rounding of the fixed-point filter shows, and
+    the reference gives the GPU's bytes."""
+    rng = np.random.default_rng(11)
+    image = rng.integers(0, 256, (2, 2, 4)).astype(np.uint8)
+    image[..., 3] = 255
+    write_texture(tmp_path, image)
+    scene = quad(tmp_path, filter="linear", wrap="clamp", size=(250, 150))
+    g, c = gpu.render(scene), glpipe.render(scene, backend="cpu")
+    assert len(np.unique(g.color[..., 0])) > 100  # a real ramp, not flat texels
+    assert np.array_equal(g.color, c.color)
 
 
 def test_mip_chain_is_a_box_filter():

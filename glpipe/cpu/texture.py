@@ -9,6 +9,14 @@ Where implementations may differ (the spec allows it): the scale factor rho may 
 approximated, lambda = log2(rho) may be computed with less precision, and the bilinear and
 trilinear weights may be rounded to a few bits. The compare tolerance of the texture scenes
 (2/255 on 99.5% of pixels; nearest filtering: a pixel of position deviation) covers those.
+
+The precision this reference picks, measured against llvmpipe (the GPU path here), for the
+8-bit textures glpipe uploads:
+- sub-texel position in 8 bits, rounded: a = rint(256 frac(u)) / 256 (D3D asks for at least 8);
+- each linear interpolation in 8-bit fixed point, rounded, first along s, then along t:
+  lerp(x, y, a) = x + (((y - x) 256 a + 128) >> 8); a random 2x2 texture magnified over
+  300,000 pixels then gives llvmpipe's bytes exactly;
+- between mipmap levels, lambda's fraction truncated to 5 bits, and the same 8-bit lerp.
 """
 from __future__ import annotations
 
@@ -24,6 +32,10 @@ F32 = np.float32
 # the precision open, and 5 bits (truncated) agree best with llvmpipe (measured over the texture
 # scenes: pixels more than 2/255 apart fell from 0.5% to 0.1-0.2%)
 LOD_FRACTION_BITS = 5
+# filter weights are fixed point with this many fractional bits (see the module's docstring)
+WEIGHT_BITS = 8
+ONE = 1 << WEIGHT_BITS
+HALF = ONE >> 1
 
 
 @dataclass(frozen=True)
@@ -35,11 +47,11 @@ class Sampler:
     wrap: str = "repeat"
 
 
-def wrap_index(i: np.ndarray, size, mode: str) -> np.ndarray:
+def wrap_index(i: np.ndarray, size, mode: str, power_of_two: bool = False) -> np.ndarray:
     """Integer texel indices wrapped into [0, size) (spec 8.14.2, table 8.20); ``size`` may be
-    an int or one per index."""
+    an int or one per index; ``power_of_two``: every size is one (repeat is then a bit mask)."""
     if mode == "repeat":
-        return np.mod(i, size)
+        return i & (size - 1) if power_of_two else np.mod(i, size)
     if mode == "clamp":  # GL_CLAMP_TO_EDGE
         return np.clip(i, 0, np.asarray(size) - 1)
     # GL_MIRRORED_REPEAT: the texture, then its mirror image, repeated
@@ -52,10 +64,11 @@ class LevelTable:
     """Every mipmap level of a texture in one array, so fragments on different levels are
     sampled by one gather.
 
-    texels  : (sum w_k h_k, 4) float32   level after level, rows flattened
+    texels  : (sum w_k h_k, 4) int32     the 8-bit texels, level after level, rows flattened
     offset  : (L,) int64                 where level k starts in ``texels``
     width, height : (L,) int64        the levels' sizes
     width_f, height_f : (L,) float32  the same sizes as float32, which scale s and t
+    power_of_two : bool               every size is a power of two
     """
 
     texels: np.ndarray
@@ -64,6 +77,7 @@ class LevelTable:
     height: np.ndarray
     width_f: np.ndarray
     height_f: np.ndarray
+    power_of_two: bool
 
 
 _TABLES: "weakref.WeakKeyDictionary[Texture, LevelTable]" = weakref.WeakKeyDictionary()
@@ -76,8 +90,9 @@ def level_table(texture: Texture) -> LevelTable:
         sizes = np.array([level.shape[:2] for level in texture.levels], dtype=np.int64)
         height, width = sizes[:, 0], sizes[:, 1]
         offset = np.concatenate([[0], np.cumsum(width * height)[:-1]])
-        table = LevelTable(np.concatenate(texture.float_levels), offset, width, height,
-                           width.astype(F32), height.astype(F32))
+        table = LevelTable(np.concatenate([level.reshape(-1, 4) for level in texture.levels]).astype(np.int32), offset, width, height,
+                           width.astype(F32), height.astype(F32),
+                           bool(np.all((width & (width - 1)) == 0) and np.all((height & (height - 1)) == 0)))
         _TABLES[texture] = table
     return table
 
@@ -96,32 +111,51 @@ def nearest(texture: Texture, k: int, st: np.ndarray, wrap: str) -> np.ndarray:
     return texel_fetch(texture, k, i, j, wrap)
 
 
-def bilinear(texture: Texture, level: np.ndarray | int, st: np.ndarray, wrap: str) -> np.ndarray:
-    """GL_LINEAR: (n, 4) the four texels around (s, t) on mipmap ``level`` (one per point, or
-    one for all), weighted by the distances to their centres:
+def lerp8(x: np.ndarray, y: np.ndarray, weight: np.ndarray) -> np.ndarray:
+    """x + (y - x) weight / 256 on 8-bit values, rounded: the filters' fixed-point interpolation."""
+    d = y - x
+    d *= weight
+    d += HALF
+    d >>= WEIGHT_BITS
+    d += x
+    return d
+
+
+def bilinear8(texture: Texture, level: np.ndarray | int, st: np.ndarray, wrap: str) -> np.ndarray:
+    """GL_LINEAR: (n, 4) int32 8-bit values, the four texels around (s, t) on mipmap ``level``
+    (one per point, or one for all), weighted by the distances to their centres:
 
         u = s w - 1/2, v = t h - 1/2, i0 = floor(u), j0 = floor(v), a = frac(u), b = frac(v)
-        (1-a)(1-b) T[i0, j0] + a(1-b) T[i0+1, j0] + (1-a) b T[i0, j0+1] + a b T[i0+1, j0+1]
+        lerp(lerp(T[i0, j0], T[i0+1, j0], a), lerp(T[i0, j0+1], T[i0+1, j0+1], a), b)
+
+    with a and b in 8 bits and each lerp rounded to 8 bits (the module's docstring says why).
     """
     table = level_table(texture)
     level = np.broadcast_to(np.asarray(level, dtype=np.int64), (len(st),))
     w, h = table.width[level], table.height[level]
     u = st[:, 0] * table.width_f[level] - F32(0.5)
     v = st[:, 1] * table.height_f[level] - F32(0.5)
-    fu, fv = np.floor(u), np.floor(v)
-    i0, j0 = fu.astype(np.int64), fv.astype(np.int64)
-    a = (u - fu)[:, None]
-    b = (v - fv)[:, None]
+    # u and v as fixed point, 8 fractional bits, rounded (float64: exact for float32 inputs)
+    qu = np.floor(u.astype(np.float64) * ONE + 0.5).astype(np.int64)
+    qv = np.floor(v.astype(np.float64) * ONE + 0.5).astype(np.int64)
+    i0, j0 = qu >> WEIGHT_BITS, qv >> WEIGHT_BITS
+    a = (qu & (ONE - 1)).astype(np.int32)[:, None]
+    b = (qv & (ONE - 1)).astype(np.int32)[:, None]
     # the four texels in one gather: (i0, j0), (i0 + 1, j0), (i0, j0 + 1), (i0 + 1, j0 + 1)
-    cols = wrap_index(np.stack([i0, i0 + 1]), w, wrap)
-    rows = wrap_index(np.stack([j0, j0 + 1]), h, wrap) * w + table.offset[level]
+    cols = wrap_index(np.stack([i0, i0 + 1]), w, wrap, table.power_of_two)
+    rows = wrap_index(np.stack([j0, j0 + 1]), h, wrap, table.power_of_two) * w + table.offset[level]
     t = np.take(table.texels, np.stack([rows[0] + cols[0], rows[0] + cols[1], rows[1] + cols[0], rows[1] + cols[1]]), axis=0)
-    a1, b1 = 1 - a, 1 - b
-    out = (a1 * b1) * t[0]
-    out += (a * b1) * t[1]
-    out += (a1 * b) * t[2]
-    out += (a * b) * t[3]
-    return out
+    return lerp8(lerp8(t[0], t[1], a), lerp8(t[2], t[3], a), b)
+
+
+def to_float(values8: np.ndarray) -> np.ndarray:
+    """8-bit filter results as the float32 a sampler returns: v / 255."""
+    return values8.astype(F32) / F32(255.0)
+
+
+def bilinear(texture: Texture, level: np.ndarray | int, st: np.ndarray, wrap: str) -> np.ndarray:
+    """GL_LINEAR as float32 (n, 4) in [0, 1] (see ``bilinear8``)."""
+    return to_float(bilinear8(texture, level, st, wrap))
 
 
 def level_of_detail(texture: Texture, dst_dx: np.ndarray, dst_dy: np.ndarray) -> np.ndarray:
@@ -148,15 +182,14 @@ def sample(sampler: Sampler, st: np.ndarray, lod: np.ndarray | None = None) -> n
     # GL_LINEAR_MIPMAP_LINEAR: magnification (lambda <= 0) samples level 0; minification blends
     # the two levels around lambda (spec 8.14.3)
     top = len(texture.levels) - 1
-    step = F32(1 << LOD_FRACTION_BITS)
-    d = np.clip(np.floor(lod * step) / step, 0.0, top)
-    d0 = np.floor(d).astype(np.int64)
-    frac = (d - d0).astype(F32)[:, None]
-    out = bilinear(texture, d0, st, sampler.wrap)
+    # lambda in fixed point with LOD_FRACTION_BITS fractional bits, truncated, clamped to the levels
+    fixed = np.clip(np.floor(lod.astype(np.float64) * (1 << LOD_FRACTION_BITS)), 0, top << LOD_FRACTION_BITS).astype(np.int64)
+    d0 = fixed >> LOD_FRACTION_BITS
+    weight = ((fixed & ((1 << LOD_FRACTION_BITS) - 1)) << (WEIGHT_BITS - LOD_FRACTION_BITS)).astype(np.int32)
+    out = bilinear8(texture, d0, st, sampler.wrap)
     # the next level only where it has a weight (not for lambda on a whole level, e.g. textureLod 0)
-    blend = np.flatnonzero(frac[:, 0] > 0)
+    blend = np.flatnonzero(weight > 0)
     if len(blend):
-        lower = out[blend]
-        upper = bilinear(texture, np.minimum(d0[blend] + 1, top), st[blend], sampler.wrap)
-        out[blend] = lower + frac[blend] * (upper - lower)
-    return out
+        upper = bilinear8(texture, np.minimum(d0[blend] + 1, top), st[blend], sampler.wrap)
+        out[blend] = lerp8(out[blend], upper, weight[blend, None])
+    return to_float(out)
