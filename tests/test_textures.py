@@ -319,3 +319,25 @@ def test_shading_on_threads_in_chunks_equals_one_call(monkeypatch):
     chunked = glpipe.render(scene, backend="cpu")
     assert np.count_nonzero(single.depth < 1) > 3000
     assert np.array_equal(single.color, chunked.color) and np.array_equal(single.depth, chunked.depth)
+
+
+def test_fast_log2_is_piecewise_linear_between_powers_of_two():
+    from glpipe.cpu.texture import fast_log2
+
+    x = np.array([1.0, 2.0, 4.0, 0.5, 3.0, 1.5, 6.0, 0.75, 0.0], dtype=np.float32)
+    expected = np.array([0.0, 1.0, 2.0, -1.0, 1.5, 0.5, 2.5, -0.5, -np.inf], dtype=np.float32)
+    assert np.array_equal(fast_log2(x), expected)
+    between = np.linspace(1.0, 2.0, 101, dtype=np.float32)
+    gap = np.log2(between) - fast_log2(between)
+    assert gap.min() >= 0 and 0.08 < gap.max() < 0.09  # below log2 by up to 0.086, never above
+
+
+def test_trilinear_floor_agrees_with_the_gpu_almost_everywhere(gpu):
+    """Level of detail, level blend and bilinear filtering together: the perspective floor of the
+    seed's picture (minification at every angle) differs from the GPU at very few pixels."""
+    scene = glpipe.load_scene(SCENES / "texture_perspective.toml").with_size((240, 180))
+    g, c = gpu.render(scene), glpipe.render(scene, backend="cpu")
+    differs = np.abs(g.color.astype(int) - c.color.astype(int)).max(axis=2)
+    floor = np.count_nonzero(g.depth < 1)
+    assert floor > 10_000
+    assert np.count_nonzero(differs) <= floor // 1000 and differs.max() <= 1

@@ -16,7 +16,10 @@ The precision this reference picks, measured against llvmpipe (the GPU path here
 - each linear interpolation in 8-bit fixed point, rounded, first along s, then along t:
   lerp(x, y, a) = x + (((y - x) 256 a + 128) >> 8); a random 2x2 texture magnified over
   300,000 pixels then gives llvmpipe's bytes exactly;
-- between mipmap levels, lambda's fraction truncated to 5 bits, and the same 8-bit lerp.
+- lambda = 0.5 fast_log2(rho^2), log2 taken piecewise linearly between powers of two;
+- between mipmap levels, lambda's fraction truncated to 8 bits, and the same 8-bit lerp.
+With these the texture scenes differ from llvmpipe at a few pixels by one step (mirrored repeat,
+which llvmpipe filters in floating point, is the exception: about 7% of pixels by one step).
 """
 from __future__ import annotations
 
@@ -28,10 +31,9 @@ import numpy as np
 from ..textures import Texture
 
 F32 = np.float32
-# the weight between two mipmap levels keeps this many fractional bits of lambda: the spec leaves
-# the precision open, and 5 bits (truncated) agree best with llvmpipe (measured over the texture
-# scenes: pixels more than 2/255 apart fell from 0.5% to 0.1-0.2%)
-LOD_FRACTION_BITS = 5
+# the weight between two mipmap levels keeps this many fractional bits of lambda, truncated: the
+# spec leaves the precision open; llvmpipe keeps 8 (measured, see level_of_detail)
+LOD_FRACTION_BITS = 8
 # filter weights are fixed point with this many fractional bits (see the module's docstring)
 WEIGHT_BITS = 8
 ONE = 1 << WEIGHT_BITS
@@ -158,17 +160,25 @@ def bilinear(texture: Texture, level: np.ndarray | int, st: np.ndarray, wrap: st
     return to_float(bilinear8(texture, level, st, wrap))
 
 
+def fast_log2(x: np.ndarray) -> np.ndarray:
+    """log2 approximated piecewise linearly between powers of two: for x = m 2^e, m in [1, 2),
+    e + (m - 1). Exact at powers of two; at most 0.086 below log2 in between."""
+    mantissa, exponent = np.frexp(x)  # x = mantissa 2^exponent, mantissa in [0.5, 1)
+    with np.errstate(divide="ignore"):
+        return np.where(x > 0, (exponent - 1) + (2 * mantissa - 1), -np.inf).astype(F32)
+
+
 def level_of_detail(texture: Texture, dst_dx: np.ndarray, dst_dy: np.ndarray) -> np.ndarray:
     """(k,) lambda = log2(rho) from (k, 2) derivatives of (s, t) along window x and y (spec 8.14.1).
 
-    rho = max(|d(u, v)/dx|, |d(u, v)/dy|), u = s w and v = t h in texels of level 0.
+    rho = max(|d(u, v)/dx|, |d(u, v)/dy|), u = s w and v = t h in texels of level 0; lambda is
+    taken as 0.5 fast_log2(rho^2), the approximation llvmpipe was measured to make (over 1024
+    levels of detail from 0 to 6 along two directions, 1 or 2 weights differ by one step).
     """
     w, h = texture.size
     scale = np.array([w, h], dtype=F32)
-    rho_x = np.sqrt(np.sum((dst_dx * scale) ** 2, axis=1))
-    rho_y = np.sqrt(np.sum((dst_dy * scale) ** 2, axis=1))
-    with np.errstate(divide="ignore"):
-        return np.log2(np.maximum(rho_x, rho_y)).astype(F32)
+    rho2 = np.maximum(np.sum((dst_dx * scale) ** 2, axis=1), np.sum((dst_dy * scale) ** 2, axis=1))
+    return (F32(0.5) * fast_log2(rho2)).astype(F32)
 
 
 def sample(sampler: Sampler, st: np.ndarray, lod: np.ndarray | None = None) -> np.ndarray:
@@ -183,7 +193,8 @@ def sample(sampler: Sampler, st: np.ndarray, lod: np.ndarray | None = None) -> n
     # the two levels around lambda (spec 8.14.3)
     top = len(texture.levels) - 1
     # lambda in fixed point with LOD_FRACTION_BITS fractional bits, truncated, clamped to the levels
-    fixed = np.clip(np.floor(lod.astype(np.float64) * (1 << LOD_FRACTION_BITS)), 0, top << LOD_FRACTION_BITS).astype(np.int64)
+    lod = np.nan_to_num(lod.astype(np.float64), nan=0.0)  # NaN coordinates sample level 0, not a wild index
+    fixed = np.clip(np.floor(lod * (1 << LOD_FRACTION_BITS)), 0, top << LOD_FRACTION_BITS).astype(np.int64)
     d0 = fixed >> LOD_FRACTION_BITS
     weight = ((fixed & ((1 << LOD_FRACTION_BITS) - 1)) << (WEIGHT_BITS - LOD_FRACTION_BITS)).astype(np.int32)
     out = bilinear8(texture, d0, st, sampler.wrap)
