@@ -341,3 +341,43 @@ def test_trilinear_floor_agrees_with_the_gpu_almost_everywhere(gpu):
     floor = np.count_nonzero(g.depth < 1)
     assert floor > 10_000
     assert np.count_nonzero(differs) <= floor // 1000 and differs.max() <= 1
+
+
+def test_blending_is_the_gpus_bytes(gpu, tmp_path):
+    """A random image under transparent quads of random colours and opacities: the reference's
+    8-bit blend gives the GPU's bytes at every pixel, and stays within one step of the real
+    equation a C_s + (1 - a) C_d."""
+    rng = np.random.default_rng(7)
+    image = rng.integers(0, 256, (32, 32, 4)).astype(np.uint8)
+    image[..., 3] = 255
+    write_texture(tmp_path, image, "under.png")
+    for _ in range(4):
+        colour, opacity = rng.random(3).round(4), round(float(rng.random()), 4)
+        text = QUAD.format(w=32, h=32, texture="under.png", filter="nearest", wrap="clamp", uv_scale=1.0,
+                           perspective="true") + f"""
+[[objects]]
+mesh = "triangles"
+params = {{ positions = [[-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, -1, 1], [1, 1, 1], [-1, 1, 1]] }}
+[objects.material]
+ambient = [{colour[0]}, {colour[1]}, {colour[2]}]
+diffuse = [0.0, 0.0, 0.0]
+specular = [0.0, 0.0, 0.0]
+opacity = {opacity}
+"""
+        scene = scene_from(text, tmp_path)
+        g, c = gpu.render(scene), glpipe.render(scene, backend="cpu")
+        assert np.array_equal(g.color, c.color)
+        under = image[::-1].astype(float) / 255  # texture row 0 is the bottom of the picture
+        real = opacity * colour + (1 - opacity) * under[..., :3]
+        assert np.abs(c.color[::-1, :, :3] / 255 - real).max() <= 1.5 / 255
+
+
+def test_mul8_is_within_rounding_of_the_product():
+    from glpipe.cpu.pipeline import mul8
+
+    x, y = np.meshgrid(np.arange(256), np.arange(256))
+    got = mul8(x, y)
+    error = np.abs(got - x * y / 255)
+    # correctly rounded but for 24 of the 65536 products, which miss by 1/510 beyond the half
+    assert error.max() < 0.503 and np.count_nonzero(error > 0.5 + 1e-9) == 24
+    assert (mul8(x, np.full_like(x, 255)) == x).all() and (mul8(x, np.zeros_like(x)) == 0).all()

@@ -117,25 +117,35 @@ def resolve(vis: VisibilityBuffer, records: list[DrawRecord], framebuffer: Frame
         color[pixels[mine]] = float_to_unorm8(shade(rec, primitives[mine] - rec.first_primitive, px, py))
 
 
+def mul8(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """x y / 255 for 8-bit x and y, as 8-bit blending hardware rounds it: p = x y,
+    (p + (p >> 8) + 128) >> 8 (measured on llvmpipe: every pixel of 12 blends of random colours
+    and opacities over a random image)."""
+    p = x * y
+    return (p + (p >> 8) + 128) >> 8
+
+
 def blend(framebuffer: Framebuffer, pixel: np.ndarray, order: np.ndarray, rgba: np.ndarray) -> None:
     """Blend fragments into the colour buffer in primitive order (spec 17.3.6).
 
     glBlendFuncSeparate(SRC_ALPHA, ONE_MINUS_SRC_ALPHA, ONE, ONE_MINUS_SRC_ALPHA): colour
-    C = a_s C_s + (1 - a_s) C_d, alpha A = a_s + (1 - a_s) A_d, each result stored as 8 bits.
-    Fragments of the same pixel are applied one layer at a time, earliest primitive first.
+    C = a_s C_s + (1 - a_s) C_d, alpha A = a_s + (1 - a_s) A_d. On an 8-bit colour buffer the
+    blend runs in 8-bit fixed point: the fragment's colour and alpha are converted to 8 bits
+    first (as a write converts them), the products are ``mul8``, and each result is stored as 8
+    bits. Fragments of the same pixel are applied one layer at a time, earliest primitive first.
     """
     color = framebuffer.color.reshape(-1, 4)
     sort = np.lexsort((order, pixel))
-    pixel, rgba = pixel[sort], rgba[sort]
+    pixel, src = pixel[sort], float_to_unorm8(rgba[sort]).astype(np.int32)
     first = np.r_[True, pixel[1:] != pixel[:-1]]
     layer = np.arange(len(pixel)) - np.maximum.accumulate(np.where(first, np.arange(len(pixel)), 0))
     for k in range(int(layer.max()) + 1 if len(layer) else 0):
         sel = layer == k
-        p, src = pixel[sel], rgba[sel]
-        dst = color[p].astype(np.float32) / np.float32(255.0)
-        a = src[:, 3:4]
-        out = np.concatenate([a * src[:, :3] + (1 - a) * dst[:, :3], a + (1 - a) * dst[:, 3:4]], axis=1)
-        color[p] = float_to_unorm8(out)
+        p, s = pixel[sel], src[sel]
+        dst = color[p].astype(np.int32)
+        a = s[:, 3:4]
+        out = np.concatenate([mul8(s[:, :3], a) + mul8(dst[:, :3], 255 - a), a + mul8(dst[:, 3:4], 255 - a)], axis=1)
+        color[p] = np.minimum(out, 255).astype(np.uint8)
 
 
 MAX_LAYERS = 8  # the GPU peels at most this many layers of transparent fragments per pixel
