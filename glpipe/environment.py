@@ -42,8 +42,8 @@ class CubeMap:
 
     @functools.cached_property
     def float_faces(self) -> np.ndarray:
-        """(6, S, S, 4) float32 in [0, 1]: what a float sampler reads."""
-        return np.stack(self.faces).astype(np.float32) / np.float32(255.0)
+        """(6, S, S, 4) float32 in [0, 1]: what a float sampler reads (v times float32(1/255))."""
+        return np.stack(self.faces).astype(np.float32) * np.float32(1.0 / 255.0)
 
 
 def face_directions(size: int, face: int) -> np.ndarray:

@@ -33,8 +33,9 @@ class Texture:
 
     @functools.cached_property
     def float_levels(self) -> tuple:
-        """Each level as (h * w, 4) float32 in [0, 1], rows flattened: what a float sampler reads."""
-        return tuple(level.reshape(-1, 4).astype(np.float32) / np.float32(255.0) for level in self.levels)
+        """Each level as (h * w, 4) float32 in [0, 1], rows flattened: what a float sampler reads
+        (v times float32(1/255), the reciprocal product the GPU path uses)."""
+        return tuple(level.reshape(-1, 4).astype(np.float32) * np.float32(1.0 / 255.0) for level in self.levels)
 
 
 def mip_chain(base: np.ndarray) -> tuple:

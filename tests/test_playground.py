@@ -31,6 +31,24 @@ def unorm8(x):
     return np.floor(np.clip(x, 0, 1) * 255 + 0.5).astype(int)
 
 
+def test_exact_ties_round_to_even_on_both_backends(gl, tmp_path):
+    """Colours exactly halfway between two 8-bit steps, (k + 1/2) / 255: the GPU rounds the
+    float32 product to even (measured), and so does the reference's conversion."""
+    from glpipe.cpu.state import float_to_unorm8
+
+    shader = """void mainImage(out vec4 fragColor, in vec2 fragCoord) {
+    float v = (floor(fragCoord.x) + 0.5) / 255.0;
+    fragColor = vec4(v, v, v, 1.0);
+}
+"""
+    image = glpipe.Playground(write(tmp_path, "ties.frag", shader), size=(255, 1)).render()
+    v = ((np.arange(255, dtype=np.float32) + np.float32(0.5)) / np.float32(255)).astype(np.float32)
+    even = np.rint(v * np.float32(255)).astype(int)
+    assert (even % 2 == 0).all() and (even != unorm8(v)).sum() > 100  # half-up would differ at these
+    assert np.array_equal(image[0, :, 0].astype(int), even)
+    assert np.array_equal(float_to_unorm8(v).astype(int), even)
+
+
 def test_gradient_exact_bytes_and_orientation(gl, tmp_path):
     pg = glpipe.Playground(write(tmp_path, "g.frag", GRADIENT), size=(40, 30))
     image = pg.render()

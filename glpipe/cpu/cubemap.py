@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..environment import FACE_TABLE, CubeMap, Volume
+from .texture import ONE, WEIGHT_BITS, lerp8, to_float
 
 F32 = np.float32
 
@@ -83,20 +84,26 @@ def sample_cube(cube: CubeMap, r: np.ndarray) -> np.ndarray:
 
 
 def sample_volume(volume: Volume, str_: np.ndarray) -> np.ndarray:
-    """GLSL texture(sampler3D, (s, t, r)) with GL_LINEAR and GL_CLAMP_TO_EDGE: (n, 4) float32."""
+    """GLSL texture(sampler3D, (s, t, r)) with GL_LINEAR and GL_CLAMP_TO_EDGE: (n, 4) float32.
+
+    Trilinear in the 8-bit fixed point of the 2D filter (texture.py): positions with 8
+    sub-texel bits, rounded; rounded 8-bit lerps along s, then t, then r.
+    """
     d, h, w = volume.data.shape[:3]
     coords = str_.astype(F32) * np.array([w, h, d], dtype=F32) - F32(0.5)
-    base = np.floor(coords).astype(np.int64)
-    frac = (coords - base).astype(F32)
-    flat = volume.float_data
-    out = np.zeros((len(coords), 4), dtype=F32)
+    fixed = np.floor(coords.astype(np.float64) * ONE + 0.5).astype(np.int64)
+    base = fixed >> WEIGHT_BITS
+    weight = (fixed & (ONE - 1)).astype(np.int32)
+    texels = volume.data.reshape(-1, 4).astype(np.int32)
+    corner = {}
     for dz in (0, 1):
         for dy in (0, 1):
             for dx in (0, 1):
                 i = np.clip(base[:, 0] + dx, 0, w - 1)
                 j = np.clip(base[:, 1] + dy, 0, h - 1)
                 k = np.clip(base[:, 2] + dz, 0, d - 1)
-                weight = ((frac[:, 0] if dx else 1 - frac[:, 0]) * (frac[:, 1] if dy else 1 - frac[:, 1])
-                          * (frac[:, 2] if dz else 1 - frac[:, 2]))
-                out += weight[:, None] * flat[(k * h + j) * w + i]
-    return out
+                corner[dx, dy, dz] = np.take(texels, (k * h + j) * w + i, axis=0)
+    wx, wy, wz = weight[:, 0:1], weight[:, 1:2], weight[:, 2:3]
+    along_s = {(dy, dz): lerp8(corner[0, dy, dz], corner[1, dy, dz], wx) for dy in (0, 1) for dz in (0, 1)}
+    along_t = {dz: lerp8(along_s[0, dz], along_s[1, dz], wy) for dz in (0, 1)}
+    return to_float(lerp8(along_t[0], along_t[1], wz))

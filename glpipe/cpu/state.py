@@ -69,8 +69,11 @@ class Framebuffer:
 
 
 def float_to_unorm8(c: np.ndarray) -> np.ndarray:
-    """Spec 2.3.5.1: clamp to [0, 1], then round(c * 255), as a framebuffer write converts colour."""
-    return np.floor(np.clip(c, 0.0, 1.0) * np.float32(255.0) + np.float32(0.5)).astype(np.uint8)
+    """Spec 2.3.5.1: clamp to [0, 1], then round(c * 255), as a framebuffer write converts colour.
+
+    The spec leaves exact halves open; the float32 product is rounded half to even, as llvmpipe
+    does (measured: every (k + 1/2) / 255 goes to the even neighbour)."""
+    return np.rint(np.clip(c, 0.0, 1.0).astype(np.float32) * np.float32(255.0)).astype(np.uint8)
 
 
 DEPTH_MAX = (1 << DEPTH_BITS) - 1

@@ -151,8 +151,9 @@ def bilinear8(texture: Texture, level: np.ndarray | int, st: np.ndarray, wrap: s
 
 
 def to_float(values8: np.ndarray) -> np.ndarray:
-    """8-bit filter results as the float32 a sampler returns: v / 255."""
-    return values8.astype(F32) / F32(255.0)
+    """8-bit filter results as the float32 a sampler returns: v times float32(1/255), the
+    reciprocal product llvmpipe uses (it decides exact halves further down the shader)."""
+    return values8.astype(F32) * F32(1.0 / 255.0)
 
 
 def bilinear(texture: Texture, level: np.ndarray | int, st: np.ndarray, wrap: str) -> np.ndarray:
