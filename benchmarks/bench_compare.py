@@ -125,13 +125,14 @@ def whole_processes(paths, folder, repeats):
     cases = [("1 scene, no picture", paths[:1], []),
              ("1 scene, -o", paths[:1], ["-o", str(Path(folder) / "one.png")]),
              ("4 scenes, --out-dir", paths, ["--out-dir", folder])]
+    cases += [(f"{name}, no picture", [str(ROOT / "scenes" / f"{name}.toml")], []) for name in ("texture_perspective", "bump_sphere")]
     for label, chosen, extra in cases:
         base, full = [], []
         for _ in range(repeats):
             base.append(process(["-c", RENDERS_ONLY, *chosen]))
             full.append(process(["-m", "glpipe", "compare", *chosen, "--size", "512x512", *extra]))
         b, f = statistics.median(base), statistics.median(full)
-        print(f"  {label:<20} command {f:6.3f} s   renders-only process {b:6.3f} s   outside renders {(f - b) / f * 100:5.1f}%")
+        print(f"  {label:<32} command {f:6.3f} s   renders-only process {b:6.3f} s   outside renders {(f - b) / f * 100:5.1f}%")
 
 
 def flip_share():
