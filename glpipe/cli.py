@@ -164,7 +164,6 @@ def _compare(args) -> int:
 
     from concurrent.futures import ThreadPoolExecutor
 
-
     from .compare import compare
     from .render import render
     from .report import thumb_names, write_report

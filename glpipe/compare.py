@@ -179,19 +179,6 @@ def flip_regions(ys: np.ndarray, xs: np.ndarray, shape, support: int) -> list[tu
     return boxes
 
 
-def flip_windows(pairs: list, ppd: float = FLIP_PPD) -> list[np.ndarray]:
-    """FLIP error maps, each (h, w) float32, of (a, b) pairs of (h, w, 3) uint8 sRGB windows."""
-    import flip_evaluator
-
-    maps = []
-    for a, b in pairs:
-        a = a.astype(np.float32) / np.float32(255.0)
-        b = b.astype(np.float32) / np.float32(255.0)
-        part, _, _ = flip_evaluator.evaluate(a, b, "LDR", applyMagma=False, computeMeanError=False, parameters={"ppd": ppd})
-        maps.append(part[..., 0])
-    return maps
-
-
 def flip_error(a_rgb: np.ndarray, b_rgb: np.ndarray, ppd: float = FLIP_PPD, differs: np.ndarray | None = None):
     """(mean FLIP, (H, W) float32 error map) of two (H, W, 3) uint8 sRGB images, NVIDIA's FLIP.
 
@@ -208,16 +195,19 @@ def flip_error(a_rgb: np.ndarray, b_rgb: np.ndarray, ppd: float = FLIP_PPD, diff
     ys, xs = np.nonzero(differs)
     if not len(ys):
         return 0.0, error
+    import flip_evaluator
+
     support = flip_support(ppd)
     regions = flip_regions(ys, xs, (height, width), support)
     windows = [(max(y0 - support, 0), min(y1 + support, height), max(x0 - support, 0), min(x1 + support, width))
                for y0, y1, x0, x1 in regions]
     if sum((y1 - y0) * (x1 - x0) for y0, y1, x0, x1 in windows) >= height * width:
         regions = windows = [(0, height, 0, width)]
-    pairs = [(np.ascontiguousarray(a_rgb[y0:y1, x0:x1]), np.ascontiguousarray(b_rgb[y0:y1, x0:x1])) for y0, y1, x0, x1 in windows]
-    maps = flip_windows(pairs, ppd)
-    for (y0, y1, x0, x1), (wy0, wy1, wx0, wx1), part in zip(regions, windows, maps):
-        error[y0:y1, x0:x1] = part[y0 - wy0:y1 - wy0, x0 - wx0:x1 - wx0]
+    for (y0, y1, x0, x1), (wy0, wy1, wx0, wx1) in zip(regions, windows):
+        a = a_rgb[wy0:wy1, wx0:wx1].astype(np.float32) / np.float32(255.0)
+        b = b_rgb[wy0:wy1, wx0:wx1].astype(np.float32) / np.float32(255.0)
+        part, _, _ = flip_evaluator.evaluate(a, b, "LDR", applyMagma=False, computeMeanError=False, parameters={"ppd": ppd})
+        error[y0:y1, x0:x1] = part[y0 - wy0:y1 - wy0, x0 - wx0:x1 - wx0, 0]
     return float(error.mean()), error
 
 

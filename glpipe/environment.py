@@ -171,11 +171,6 @@ class Volume:
     data: np.ndarray
     name: str = ""
 
-    @functools.cached_property
-    def float_data(self) -> np.ndarray:
-        """(D * H * W, 4) float32 in [0, 1], flattened: what a float sampler reads."""
-        return self.data.reshape(-1, 4).astype(np.float32) / np.float32(255.0)
-
 
 @functools.lru_cache(maxsize=16)
 def load_volume(path) -> Volume:

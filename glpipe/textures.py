@@ -31,12 +31,6 @@ class Texture:
         h, w = self.levels[0].shape[:2]
         return (w, h)
 
-    @functools.cached_property
-    def float_levels(self) -> tuple:
-        """Each level as (h * w, 4) float32 in [0, 1], rows flattened: what a float sampler reads
-        (v times float32(1/255), the reciprocal product the GPU path uses)."""
-        return tuple(level.reshape(-1, 4).astype(np.float32) * np.float32(1.0 / 255.0) for level in self.levels)
-
 
 def mip_chain(base: np.ndarray) -> tuple:
     """All mipmap levels of a (h, w, 4) uint8 image, down to 1x1, by 2x2 box filtering.

@@ -94,7 +94,7 @@ def sample_volume(volume: Volume, str_: np.ndarray) -> np.ndarray:
     fixed = np.floor(coords.astype(np.float64) * ONE + 0.5).astype(np.int64)
     base = fixed >> WEIGHT_BITS
     weight = (fixed & (ONE - 1)).astype(np.int32)
-    texels = volume.data.reshape(-1, 4).astype(np.int32)
+    texels = volume.data.reshape(-1, 4)
     corner = {}
     for dz in (0, 1):
         for dy in (0, 1):
@@ -102,7 +102,7 @@ def sample_volume(volume: Volume, str_: np.ndarray) -> np.ndarray:
                 i = np.clip(base[:, 0] + dx, 0, w - 1)
                 j = np.clip(base[:, 1] + dy, 0, h - 1)
                 k = np.clip(base[:, 2] + dz, 0, d - 1)
-                corner[dx, dy, dz] = np.take(texels, (k * h + j) * w + i, axis=0)
+                corner[dx, dy, dz] = np.take(texels, (k * h + j) * w + i, axis=0).astype(np.int32)
     wx, wy, wz = weight[:, 0:1], weight[:, 1:2], weight[:, 2:3]
     along_s = {(dy, dz): lerp8(corner[0, dy, dz], corner[1, dy, dz], wx) for dy in (0, 1) for dz in (0, 1)}
     along_t = {dz: lerp8(along_s[0, dz], along_s[1, dz], wy) for dz in (0, 1)}

@@ -171,8 +171,8 @@ def resolve_abuffer(framebuffer: Framebuffer, layers: list) -> None:
     new_pixel = np.r_[True, pixel[1:] != pixel[:-1]] if len(pixel) else np.zeros(0, bool)
     rank = np.arange(len(pixel)) - np.maximum.accumulate(np.where(new_pixel, np.arange(len(pixel)), 0))
     near = rank < MAX_LAYERS
-    stored = float_to_unorm8(rgba[near]).astype(np.float32) / np.float32(255.0)
-    blend(framebuffer, pixel[near], -rank[near], stored)
+    # the 8-bit layer textures are what blend converts each fragment to
+    blend(framebuffer, pixel[near], -rank[near], rgba[near])
 
 
 def _samplers(material) -> dict:

@@ -101,8 +101,10 @@ def level_table(texture: Texture) -> LevelTable:
 
 def texel_fetch(texture: Texture, k: int, i: np.ndarray, j: np.ndarray, wrap: str) -> np.ndarray:
     """(n, 4) float32 in [0, 1]: texels (i, j) of level k after wrapping."""
+    table = level_table(texture)
     h, w = texture.levels[k].shape[:2]
-    return texture.float_levels[k][wrap_index(j, h, wrap) * w + wrap_index(i, w, wrap)]
+    index = table.offset[k] + wrap_index(j, h, wrap) * w + wrap_index(i, w, wrap)
+    return to_float(np.take(table.texels, index, axis=0))
 
 
 def nearest(texture: Texture, k: int, st: np.ndarray, wrap: str) -> np.ndarray:

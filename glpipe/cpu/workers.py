@@ -15,6 +15,7 @@ import numpy as np
 # fragments per chunk: a chunk's temporaries (a few (k, 4) float32 arrays) stay in the cache
 CHUNK = 16384
 _pool: ThreadPoolExecutor | None = None
+_pool_size = 0
 
 
 def threads() -> int:
@@ -27,11 +28,11 @@ def map_chunks(function, n: int, chunk: int | None = None) -> np.ndarray:
 
     function : slice -> (len(rows), ...) array; chunk : rows per call (default CHUNK)
     """
-    global _pool
+    global _pool, _pool_size
     chunk = chunk or CHUNK
     count = threads()
     if n <= chunk or count == 1:
         return function(slice(0, n))
-    if _pool is None or _pool._max_workers != count:
-        _pool = ThreadPoolExecutor(count, thread_name_prefix="glpipe-cpu")
+    if _pool is None or _pool_size != count:
+        _pool, _pool_size = ThreadPoolExecutor(count, thread_name_prefix="glpipe-cpu"), count
     return np.concatenate(list(_pool.map(function, [slice(s, min(s + chunk, n)) for s in range(0, n, chunk)])))
