@@ -15,8 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-MAX_LIGHTS = 16
-ATTENUATION_IDS = {"none": 0, "inverse_square": 1, "seed": 2, "gl": 3}
+from .constants import ATTENUATION_IDS, MAX_LIGHTS  # noqa: F401 (MAX_LIGHTS is read from here too)
 
 
 @dataclass(frozen=True, eq=False)

@@ -3,11 +3,7 @@
 // returned in two parts, so textures can scale them: the ambient + diffuse terms (times a
 // colour texture) and the specular terms (times a specular map).
 
-#define MAX_LIGHTS 16
-#define ATTENUATION_NONE 0
-#define ATTENUATION_INVERSE_SQUARE 1
-#define ATTENUATION_SEED 2
-#define ATTENUATION_GL 3
+// MAX_LIGHTS and the ATTENUATION_* ids come from glpipe/constants.py as #defines.
 
 // Specialised per draw by the loader's defines, so the loop unrolls and the branches fold:
 //   LIGHT_COUNT (int), POINT_LIGHT_MASK (bit p set: light p is a point light),

@@ -2,10 +2,7 @@
 // Only integer hashing, floor / fract / abs / sqrt and + - * in float32 are used, in a fixed
 // order, so the GPU and the reference compute the same values: no sin(), no built-in noise.
 
-#define SOLID_CHECKER3D 1
-#define SOLID_WOOD 2
-#define SOLID_MARBLE 3
-#define SOLID_NOISE 4
+// The SOLID_* ids come from glpipe/constants.py as #defines.
 
 uint hash3(ivec3 cell) {
     uvec3 p = uvec3(cell);

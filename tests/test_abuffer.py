@@ -1,41 +1,62 @@
-"""The A-buffer: per-pixel fragment lists resolved in depth order, whatever the drawing order."""
+"""The A-buffer: per-pixel fragment lists resolved in depth order, whatever the drawing order
+(glpipe/cpu/fragment_ops.py, resolve_abuffer)."""
 from __future__ import annotations
 
 import numpy as np
 
-from glpipe.cpu.abuffer import ABuffer
+from glpipe.cpu.fragment_ops import resolve_abuffer
+from glpipe.cpu.state import Framebuffer
+
+
+def resolved(pixels, z, rgba, background, size=(1, 1), order=None, max_layers=8):
+    framebuffer = Framebuffer.cleared(size, background)
+    pixels = np.asarray(pixels, dtype=np.int64)
+    order = np.arange(len(pixels)) if order is None else np.asarray(order)
+    resolve_abuffer(framebuffer, pixels, np.asarray(z, np.float32), order, np.asarray(rgba, np.float32), max_layers)
+    return framebuffer.color.reshape(-1, 4).astype(int)
+
+
+def over(rgba, behind):
+    """One 8-bit blend step computed from the equation C = a C_s + (1 - a) C_d, rounded."""
+    a = round(rgba[3] * 255) / 255
+    src = np.round(np.asarray(rgba[:3]) * 255)
+    return np.round(a * src + (1 - a) * behind)
 
 
 def test_resolution_is_the_weighted_composite_by_depth():
-    buffer = ABuffer((1, 1))
-    # submitted near first: blue at z 0.2 (a 0.5), then red at z 0.6 (a 0.25)
-    buffer.add([0], [0.2], [[0.0, 0.0, 1.0, 0.5]])
-    buffer.add([0], [0.6], [[1.0, 0.0, 0.0, 0.25]])
-    out = buffer.resolve(np.array([[0.0, 1.0, 0.0]]), np.array([1.0]))
-    behind_red = 0.25 * np.array([1, 0, 0]) + 0.75 * np.array([0, 1, 0])
-    expected = 0.5 * np.array([0, 0, 1]) + 0.5 * behind_red
-    assert np.allclose(out[0], expected)
+    # submitted near first: blue at z 0.2 (a 0.5), then red at z 0.6 (a 0.25), over green
+    blue, red = [0.0, 0.0, 1.0, 0.5], [1.0, 0.0, 0.0, 0.25]
+    got = resolved([0, 0], [0.2, 0.6], [blue, red], (0.0, 1.0, 0.0, 1.0))
+    expected = over(blue, over(red, np.array([0, 255, 0])))
+    assert np.abs(got[0, :3] - expected).max() <= 1
 
 
-def test_order_independent_and_hidden_fragments_skipped():
+def test_order_independent_and_equal_depths_kept_once():
     rng = np.random.default_rng(0)
-    n = 500
+    n = 400
     pixel = rng.integers(0, 16, n)
-    depth = rng.uniform(0, 1, n)
+    z = rng.uniform(0, 1, n).astype(np.float32)
     rgba = rng.uniform(0, 1, (n, 4))
-    opaque = rng.uniform(0, 1, (16, 3))
-    opaque_depth = rng.uniform(0.3, 1.0, 16)
     results = []
-    for order in (np.arange(n), rng.permutation(n), np.argsort(depth)):
-        buffer = ABuffer((4, 4))
-        for chunk in np.array_split(order, 7):
-            buffer.add(pixel[chunk], depth[chunk], rgba[chunk])
-        results.append(buffer.resolve(opaque, opaque_depth))
-    assert np.allclose(results[0], results[1]) and np.allclose(results[0], results[2])
-    # a pixel whose fragments are all behind its opaque surface keeps the opaque colour
-    buffer = ABuffer((1, 1))
-    buffer.add([0, 0], [0.9, 0.95], [[1, 1, 1, 1.0], [1, 0, 1, 0.5]])
-    assert np.allclose(buffer.resolve(np.array([[0.1, 0.2, 0.3]]), np.array([0.5])), [[0.1, 0.2, 0.3]])
+    for order in (np.arange(n), rng.permutation(n)):
+        # the submission order is the fragment's rank in its draw; here simply its position
+        results.append(resolved(pixel[order], z[order], rgba[order], (0.1, 0.2, 0.3, 1.0), (4, 4), max_layers=n))
+    assert np.array_equal(results[0], results[1])
+    # two fragments at exactly one depth: peeling keeps the first drawn only
+    first, second = [1.0, 0.0, 0.0, 0.5], [0.0, 0.0, 1.0, 0.5]
+    got = resolved([0, 0], [0.5, 0.5], [first, second], (0.0, 0.0, 0.0, 1.0))
+    assert np.abs(got[0, :3] - over(first, np.zeros(3))).max() <= 1
+
+
+def test_at_most_max_layers_nearest_kept_and_nothing_to_resolve():
+    layers = [[1.0, 1.0, 1.0, 0.5]] * 5
+    got = resolved([0] * 5, [0.1, 0.2, 0.3, 0.4, 0.5], layers, (0.0, 0.0, 0.0, 1.0), max_layers=2)
+    behind = np.zeros(3)
+    for _ in range(2):
+        behind = over(layers[0], behind)
+    assert np.abs(got[0, :3] - behind).max() <= 1
+    # no fragment at all (every one hidden by the opaque surface): the image is left as it is
+    assert np.array_equal(resolved([], [], np.zeros((0, 4)), (0.2, 0.4, 0.6, 1.0))[0], [51, 102, 153, 255])
 
 
 def test_abuffer_scene_resolves_interpenetrating_glass():

@@ -163,7 +163,7 @@ def test_zbuffer_loop_equals_visibility_buffer():
     vis = VisibilityBuffer((24, 20), DEPTH_MAX)
     for f in raster.rasterize(tris, (24, 20)):
         z = raster.evaluate_planes(plane, f.triangle, f.x, f.y)[:, 0]
-        vis.depth_test(DepthState(), f.y * 24 + f.x, depth_to_fixed(z), f.triangle)
+        vis.depth_test(DepthState(test=True), f.y * 24 + f.x, depth_to_fixed(z), f.triangle)
     pixels, primitives, depth = vis.winners()
     fast_shown = np.full(24 * 20, -1)
     fast_shown[pixels] = primitives
@@ -179,7 +179,7 @@ def test_equal_depth_earlier_primitive_wins():
     plane = raster.planes(tris.window, tris.window[..., 2:3])
     for f in raster.rasterize(tris, (16, 16)):
         z = raster.evaluate_planes(plane, f.triangle, f.x, f.y)[:, 0]
-        vis.depth_test(DepthState(), f.y * 16 + f.x, depth_to_fixed(z), f.triangle)
+        vis.depth_test(DepthState(test=True), f.y * 16 + f.x, depth_to_fixed(z), f.triangle)
     _, primitives, _ = vis.winners()
     assert len(primitives) > 50 and (primitives == 0).all()
 

@@ -93,7 +93,7 @@ def zbuffer(polygons, eye):
     plane = raster.planes(setup.window, setup.window[..., 2:3])
     for frags in raster.rasterize(setup, SIZE):
         z = raster.evaluate_planes(plane, frags.triangle, frags.x, frags.y)[:, 0]
-        vis.depth_test(DepthState(), frags.y * SIZE[0] + frags.x, depth_to_fixed(z), frags.triangle)
+        vis.depth_test(DepthState(test=True), frags.y * SIZE[0] + frags.x, depth_to_fixed(z), frags.triangle)
     pixels, primitives, _ = vis.winners()
     shown = np.full(SIZE[0] * SIZE[1], -1)
     shown[pixels] = source[setup.index[primitives]]

@@ -96,15 +96,34 @@ def test_closed_meshes_are_wound_outward(gpu):
 def test_render_reuses_gl_objects(gpu):
     scene = glpipe.load_scene(SCENES / "showcase.toml").with_size((64, 36))
     first = gpu.render(scene)
-    programs = dict(gpu._programs)
-    vaos = {k: v[1] for k, v in gpu._vaos.items()}
-    targets = dict(gpu._targets)
+    made = {k: id(v) for k, v in gpu.resources.values().items()}
+    assert any(k[0] == "program" for k in made) and any(k[0] == "vao" for k in made) and ("target", (64, 36)) in made
     for _ in range(3):
         again = gpu.render(scene)
     assert np.array_equal(first.color, again.color)
-    assert {k: id(v) for k, v in gpu._programs.items()} == {k: id(v) for k, v in programs.items()}
-    assert {k: id(v[1]) for k, v in gpu._vaos.items()} == {k: id(v) for k, v in vaos.items()}
-    assert {k: id(v) for k, v in gpu._targets.items()} == {k: id(v) for k, v in targets.items()}
+    assert {k: id(v) for k, v in gpu.resources.values().items() if k in made} == made
+
+
+def test_gl_objects_are_bounded_and_released(gl):
+    """The cache keeps at most its bound: what falls out is released (its GL objects deleted),
+    and close() releases everything; a closed renderer makes what it needs again."""
+    from glpipe.gpu.renderer import GpuRenderer
+
+    scene = glpipe.load_scene(SCENES / "phong_sphere.toml")
+    with GpuRenderer(gl, max_entries=4) as renderer:
+        first = renderer.render(scene.with_size((20, 16)))
+        target = renderer.resources.objects(("target", (20, 16)))
+        for width in range(21, 29):
+            renderer.render(scene.with_size((width, 16)))
+            assert len(renderer.resources) <= 4
+        assert ("target", (20, 16)) not in renderer.resources
+        assert all(type(obj.mglo).__name__ == "InvalidObject" for obj in target)
+        kept = [obj for key in renderer.resources.values() for obj in renderer.resources.objects(key)]
+        assert kept and all(type(obj.mglo).__name__ != "InvalidObject" for obj in kept)
+    assert len(renderer.resources) == 0
+    assert all(type(obj.mglo).__name__ == "InvalidObject" for obj in kept)
+    assert np.array_equal(renderer.render(scene.with_size((20, 16))).color, first.color)
+    renderer.close()
 
 
 def test_mesh_files_in_every_format(gpu, tmp_path):

@@ -373,7 +373,7 @@ opacity = {opacity}
 
 
 def test_mul8_is_within_rounding_of_the_product():
-    from glpipe.cpu.pipeline import mul8
+    from glpipe.cpu.fragment_ops import mul8
 
     x, y = np.meshgrid(np.arange(256), np.arange(256))
     got = mul8(x, y)

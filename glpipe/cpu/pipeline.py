@@ -1,11 +1,17 @@
-"""The reference pipeline: ``draw`` is the list of OpenGL's stages, in the spec's order.
+"""The CPU executor: a plan's passes run by the reference's stage modules.
 
-Opaque objects are shaded deferred: every draw runs the stages up to the depth test into a
-visibility buffer, and ``resolve`` then shades only the fragment each pixel keeps. The mesh
-programs neither discard nor write gl_FragDepth, so this is exactly the image of shading every
-fragment in submission order (GL allows the depth test before shading in that case).
-Transparent objects come after, back to front (glpipe/order.py): depth-tested against the
-opaque depth without writing it, shaded, and blended in primitive order (``blend``).
+``draw`` is the list of OpenGL's stages, in the spec's order. ``execute`` runs a plan
+(glpipe/plan.py) pass by pass, each draw item under its own fixed-function state:
+
+- Consecutive draws that test and write depth without blending, and draws with the depth test
+  off and no blending (the painter's), are shaded deferred: every draw runs the stages up to
+  the depth test into a visibility buffer, and ``resolve`` then shades only the fragment each
+  pixel keeps. The mesh programs neither discard nor write gl_FragDepth, so this is exactly the
+  image of shading every fragment in submission order (GL allows the depth test before shading
+  in that case).
+- Blended draws are depth-tested without writing, shaded, and blended in primitive order.
+- A peel pass keeps every fragment in an A-buffer and resolves it (fragment_ops.resolve_abuffer).
+- The sky and the 2D shapes run their programs' twins (sky.frag; the seed's algorithms).
 """
 from __future__ import annotations
 
@@ -13,18 +19,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import camera, painter
+from ..environment import CubeMap
 from ..frame import Frame
-from ..lighting import light_arrays, material_terms
-from ..environment import cubemap_from_frames, face_scenes, load_cubemap, load_volume
-from ..order import draw_order
-from ..textures import load_texture
+from ..plan import FRAME, PassInput, RenderedCube, plan
 from . import assembly, clipping, interpolation, raster, workers
-from .fragment_ops import PainterBuffer, VisibilityBuffer
-from .programs import MeshUniforms, mesh_fragment_shader, mesh_vertex_shader, sky_fragment_shader
-from .shapes import draw_shapes
+from .fragment_ops import PainterBuffer, VisibilityBuffer, blend, depth_test_no_write, resolve_abuffer
+from .programs import MeshUniforms, mesh_fragment_shader, mesh_uniforms, mesh_vertex_shader, sky_fragment_shader
+from .shapes import draw_shape
 from .state import Framebuffer, GLState, RasterState, Viewport, depth_to_fixed, fixed_to_depth, float_to_unorm8
-from .texture import Sampler
 
 
 @dataclass
@@ -50,14 +52,21 @@ def pack(varyings: dict, n: int):
     return packed, layout
 
 
-def draw(state: GLState, shading: str, attributes: dict, faces: np.ndarray, uniforms: MeshUniforms,
-         first_primitive: int, depth_test) -> DrawRecord:
-    """glDrawElements(GL_TRIANGLES, ...) with a mesh program, up to and including the depth test.
+SHADINGS = {"SHADING_FLAT": "flat", "SHADING_GOURAUD": "gouraud", "SHADING_PHONG": "phong"}
+
+
+def draw(state: GLState, item, uniforms: MeshUniforms, first_primitive: int, depth_test) -> DrawRecord:
+    """glDrawElements(GL_TRIANGLES, ...) of a plan's mesh draw item, up to and including the
+    depth test (glDrawArrays when its geometry has no indices).
 
     ``depth_test(pixel, depth_fixed, primitive, record, frags, z)`` is the per-fragment operation
     that receives every fragment (the visibility buffer for opaque draws); z is the float depth.
     """
     size = (state.viewport.width, state.viewport.height)
+    shading = next(SHADINGS[name] for name, _ in item.program.defines if name in SHADINGS)
+    attributes, faces = item.geometry.attributes, item.geometry.indices
+    if faces is None:
+        faces = np.arange(item.geometry.count).reshape(-1, 3)
     # 1. vertex shader (spec 11.1): gl_Position and the varyings of every vertex
     out = mesh_vertex_shader(shading, attributes, uniforms)
     smooth, layout = pack(out.smooth, len(out.gl_Position))
@@ -103,12 +112,13 @@ def shade_fragments(rec: DrawRecord, tri: np.ndarray, x: np.ndarray, y: np.ndarr
     return mesh_fragment_shader(rec.shading, smooth, flat, rec.uniforms, derivatives)
 
 
-def resolve(vis: VisibilityBuffer, records: list[DrawRecord], framebuffer: Framebuffer) -> None:
-    """Shade the fragment each pixel kept and write colour and depth."""
+def resolve(vis, records: list[DrawRecord], framebuffer: Framebuffer) -> None:
+    """Shade the fragment each pixel kept and write colour (and depth, when the test writes it)."""
     pixels, primitives, depth = vis.winners()
     width = vis.size[0]
     color = framebuffer.color.reshape(-1, 4)
-    framebuffer.depth.reshape(-1)[pixels] = depth
+    if vis.writes_depth:
+        framebuffer.depth.reshape(-1)[pixels] = depth
     for rec in records:
         mine = (primitives >= rec.first_primitive) & (primitives < rec.first_primitive + len(rec.triangles))
         if not mine.any():
@@ -117,166 +127,138 @@ def resolve(vis: VisibilityBuffer, records: list[DrawRecord], framebuffer: Frame
         color[pixels[mine]] = float_to_unorm8(shade(rec, primitives[mine] - rec.first_primitive, px, py))
 
 
-def mul8(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """x y / 255 for 8-bit x and y, as 8-bit blending hardware rounds it: p = x y,
-    (p + (p >> 8) + 128) >> 8 (measured on llvmpipe: every pixel of 12 blends of random colours
-    and opacities over a random image)."""
-    p = x * y
-    return (p + (p >> 8) + 128) >> 8
-
-
-def blend(framebuffer: Framebuffer, pixel: np.ndarray, order: np.ndarray, rgba: np.ndarray) -> None:
-    """Blend fragments into the colour buffer in primitive order (spec 17.3.6).
-
-    glBlendFuncSeparate(SRC_ALPHA, ONE_MINUS_SRC_ALPHA, ONE, ONE_MINUS_SRC_ALPHA): colour
-    C = a_s C_s + (1 - a_s) C_d, alpha A = a_s + (1 - a_s) A_d. On an 8-bit colour buffer the
-    blend runs in 8-bit fixed point: the fragment's colour and alpha are converted to 8 bits
-    first (as a write converts them), the products are ``mul8``, and each result is stored as 8
-    bits. Fragments of the same pixel are applied one layer at a time, earliest primitive first.
-    """
-    color = framebuffer.color.reshape(-1, 4)
-    sort = np.lexsort((order, pixel))
-    pixel, src = pixel[sort], float_to_unorm8(rgba[sort]).astype(np.int32)
-    first = np.r_[True, pixel[1:] != pixel[:-1]]
-    layer = np.arange(len(pixel)) - np.maximum.accumulate(np.where(first, np.arange(len(pixel)), 0))
-    for k in range(int(layer.max()) + 1 if len(layer) else 0):
-        sel = layer == k
-        p, s = pixel[sel], src[sel]
-        dst = color[p].astype(np.int32)
-        a = s[:, 3:4]
-        out = np.concatenate([mul8(s[:, :3], a) + mul8(dst[:, :3], 255 - a), a + mul8(dst[:, 3:4], 255 - a)], axis=1)
-        color[p] = np.minimum(out, 255).astype(np.uint8)
-
-
-MAX_LAYERS = 8  # the GPU peels at most this many layers of transparent fragments per pixel
-
-
-def resolve_abuffer(framebuffer: Framebuffer, layers: list) -> None:
-    """The A-buffer (glpipe/cpu/abuffer.py) resolved as the GPU's depth peeling resolves it.
-
-    Per pixel the fragments are taken nearest first; a fragment at exactly the depth of the one
-    taken before it is skipped (peeling keeps one fragment per depth: the first drawn); at most
-    MAX_LAYERS are kept. Each is stored as 8 bits (a layer texture) and blended over the image
-    farthest first, with the framebuffer's 8-bit results in between.
-    """
-    pixel = np.concatenate([l[0] for l in layers])
-    z = np.concatenate([l[1] for l in layers]).astype(np.float32)
-    order = np.concatenate([l[2] for l in layers])
-    rgba = np.concatenate([l[3] for l in layers])
-    sort = np.lexsort((order, z, pixel))
-    pixel, z, rgba = pixel[sort], z[sort], rgba[sort]
-    new_pixel = np.r_[True, pixel[1:] != pixel[:-1]]
-    keep = new_pixel | np.r_[True, z[1:] != z[:-1]]
-    pixel, rgba = pixel[keep], rgba[keep]
-    new_pixel = np.r_[True, pixel[1:] != pixel[:-1]] if len(pixel) else np.zeros(0, bool)
-    rank = np.arange(len(pixel)) - np.maximum.accumulate(np.where(new_pixel, np.arange(len(pixel)), 0))
-    near = rank < MAX_LAYERS
-    # the 8-bit layer textures are what blend converts each fragment to
-    blend(framebuffer, pixel[near], -rank[near], rgba[near])
-
-
-def _samplers(material) -> dict:
-    made = {}
-    for key in ("texture", "specular_map", "bump_map"):
-        source = getattr(material, key)
-        made[key] = None if source is None else Sampler(load_texture(source), material.texture_filter, material.texture_wrap)
-    return made
-
-
+# --- executing a plan ------------------------------------------------------------------------
 def render_scene(scene) -> Frame:
     """Render a :class:`glpipe.Scene` with the reference pipeline; same contract as the GPU's."""
-    size = tuple(scene.size)
-    state = GLState(viewport=Viewport(0, 0, *size),
-                    raster=RasterState(cull_enabled=scene.render.cull != "none", cull_face=scene.render.cull,
-                                       perspective_correct=scene.render.perspective_correct))
-    framebuffer = Framebuffer.cleared(size, scene.render.background)
-    environment = None if scene.environment.cubemap is None else load_cubemap(scene.environment.cubemap)
-    if environment is not None and scene.environment.background:
-        # the environment behind the scene: every pixel, before any object (sky.frag)
-        sky = sky_fragment_shader(camera.sky_matrix(scene.camera, size), size, environment)
-        framebuffer.color.reshape(-1, 4)[:] = float_to_unorm8(sky)
-    vis = VisibilityBuffer(size, int(framebuffer.depth.flat[0]))
-    view, projection = camera.camera_matrices(scene.camera, size)
-    lights = light_arrays(scene)
-    eye = np.asarray(scene.camera.eye, dtype=np.float32)
-    opaque_records, transparent, first = [], [], 0
+    return execute(plan(scene))
 
-    def opaque_test(pixel, depth, primitive, record, frags, z):
-        vis.depth_test(state.depth, pixel, depth, primitive)
 
-    def uniforms_of(index):
-        obj = scene.objects[index]
-        model, mvp, normal = camera.object_matrices(obj, view, projection)
-        m = obj.material
-        uniforms = MeshUniforms(mvp, model, normal, eye, lights, material_terms(lights, m), m.shininess,
-                                np.asarray(m.uv_scale, dtype=np.float32), m.opacity, m.bump_scale, **_samplers(m),
-                                solid=m.solid_texture, solid_scale=m.solid_scale, reflectivity=m.reflectivity)
-        if m.volume is not None:
-            uniforms.volume = load_volume(m.volume)
-            uniforms.volume_min, uniforms.volume_size = obj.load_mesh().box
-        if m.environment == "scene":
-            # the dynamic cube map: six views from the object's centre, by this same renderer
-            uniforms.environment = cubemap_from_frames([render_scene(face) for face in face_scenes(scene, index)])
-        else:
-            uniforms.environment = environment
-        return uniforms
-
-    if scene.render.hidden_surface == "bsp":
-        # the painter's algorithm: the BSP tree's runs back to front, the depth test off
-        vis = PainterBuffer(size)
-        for run in painter.runs(scene):
-            shading = scene.shading_of(scene.objects[run.object_index])
-            faces = np.arange(len(run.attributes)).reshape(-1, 3)
-            record = draw(state, shading, painter.run_attributes(run, shading), faces, uniforms_of(run.object_index),
-                          first, opaque_test)
-            opaque_records.append(record)
-            first += len(record.triangles)
-    for index in draw_order(scene) if scene.render.hidden_surface == "zbuffer" else ():
-        obj = scene.objects[index]
-        shading = scene.shading_of(obj)
-        m = obj.material
-        uniforms = uniforms_of(index)
-        attributes, faces = mesh_attributes(obj.load_mesh(), shading, tangents=m.bump_map is not None)
-        if not m.transparent:
-            record = draw(state, shading, attributes, faces, uniforms, first, opaque_test)
-            opaque_records.append(record)
-            first += len(record.triangles)
-        else:
-            transparent.append((shading, attributes, faces, uniforms))
-    resolve(vis, opaque_records, framebuffer)
-
-    depth_buffer = framebuffer.depth.reshape(-1)
-    layers = []  # transparency = "abuffer": every transparent fragment, (pixel, z, order, rgba)
-    submitted = 0
-    for shading, attributes, faces, uniforms in transparent:
-        # depth-tested against what is drawn, without writing depth (glDepthMask(GL_FALSE))
-        passed = []
-
-        def transparent_test(pixel, depth, primitive, record, frags, z):
-            keep = depth < depth_buffer[pixel]
-            passed.append((frags.triangle[keep], frags.x[keep], frags.y[keep], primitive[keep], pixel[keep], z[keep]))
-
-        record = draw(state, shading, attributes, faces, uniforms, 0, transparent_test)
-        for tri, x, y, order, pixel, z in passed:
-            rgba = shade(record, tri, x, y)
-            if scene.render.transparency == "abuffer":
-                layers.append((pixel, z, order + submitted, rgba))
-            else:
-                blend(framebuffer, pixel, order, rgba)
-        submitted += len(record.triangles)
-    if layers:
-        resolve_abuffer(framebuffer, layers)
-    # 2D shapes last, over everything, in their order (no depth test)
-    draw_shapes(scene.shapes, framebuffer.color, size, scene.clip)
+def execute(the_plan) -> Frame:
+    """Run every pass of ``the_plan``; the Frame holds its FRAME target."""
+    targets: dict[str, Framebuffer] = {}
+    rendered: dict = {}  # offscreen target name -> its colour (H, W, 4) uint8, GL rows
+    for k, p in enumerate(the_plan.passes):
+        if p.clear_color is not None or p.clear_depth is not None or p.target not in targets:
+            targets[p.target] = Framebuffer.cleared(tuple(p.size), p.clear_color or (0.0, 0.0, 0.0, 0.0),
+                                                    1.0 if p.clear_depth is None else p.clear_depth)
+        run_pass(p, targets[p.target], rendered)
+        last_of_target = k + 1 == len(the_plan.passes) or the_plan.passes[k + 1].target != p.target
+        if last_of_target and p.target != FRAME:
+            rendered[p.target] = targets.pop(p.target).color
+    framebuffer = targets[FRAME]
     # GL's rows start at the bottom; a Frame's row 0 is the top of the picture
     return Frame(framebuffer.color[::-1], fixed_to_depth(framebuffer.depth)[::-1], "cpu")
 
 
-def mesh_attributes(mesh, shading: str, tangents: bool = False):
-    """(attributes, faces) the mesh program reads (Mesh.program_inputs), faces always given."""
-    attributes, faces = mesh.program_inputs(shading == "flat")
-    if faces is None:
-        return attributes, np.arange(len(attributes["a_position"])).reshape(-1, 3)
-    if tangents:
-        attributes = {**attributes, "a_tangent": mesh.tangents}
-    return attributes, faces
+def run_pass(p, framebuffer: Framebuffer, rendered: dict) -> None:
+    """The pass's draws in order, into ``framebuffer``."""
+    size = tuple(p.size)
+    if p.peel is not None:
+        peel(p, framebuffer, rendered)
+        return
+    batch = None  # (visibility buffer, records) of the deferred draws not yet resolved
+    first = 0
+    for item in p.draws:
+        kind = item.program.fragment
+        deferred = kind == "mesh.frag" and not item.state.blend.enabled and (
+            not item.state.depth.test or item.state.depth.write)
+        if batch is not None and (not deferred or type(batch[0]) is not _buffer_kind(item)):
+            resolve(batch[0], batch[1], framebuffer)
+            batch, first = None, 0
+        if deferred:
+            if batch is None:
+                depth = item.state.depth
+                vis = VisibilityBuffer(size, framebuffer.depth.reshape(-1), depth.func) if depth.test else PainterBuffer(size)
+                batch = (vis, [])
+            vis = batch[0]
+            record = draw(gl_state(item, size), item, uniforms_of(item, rendered), first,
+                          lambda pixel, depth_fixed, primitive, rec, frags, z: vis.depth_test(item.state.depth, pixel,
+                                                                                             depth_fixed, primitive))
+            batch[1].append(record)
+            first += len(record.triangles)
+        elif kind == "mesh.frag":
+            blended_draw(item, framebuffer, rendered)
+        elif kind == "sky.frag":
+            sky(item, framebuffer, rendered)
+        elif item.shape is not None:
+            # a 2D shape: the seed's algorithm stands for the shape program(s) of the item
+            draw_shape(item.shape, framebuffer.color, size, item.clip)
+        else:
+            raise NotImplementedError(f"{item.label}: the reference has no twin of {kind}")
+    if batch is not None:
+        resolve(batch[0], batch[1], framebuffer)
+
+
+def _buffer_kind(item):
+    return VisibilityBuffer if item.state.depth.test else PainterBuffer
+
+
+def gl_state(item, size) -> GLState:
+    """The reference's GL state for a mesh draw item."""
+    cull = item.state.cull
+    return GLState(viewport=Viewport(0, 0, *size),
+                   raster=RasterState(front_face=cull.front_face, cull_enabled=cull.enabled, cull_face=cull.face,
+                                      perspective_correct=bool(item.program.define("PERSPECTIVE_CORRECT", 1))),
+                   depth=item.state.depth)
+
+
+def uniforms_of(item, rendered: dict) -> MeshUniforms:
+    """The item's MeshUniforms with its bindings' sources resolved (cube maps rendered earlier)."""
+    bound = {}
+    for binding in item.textures:
+        source = binding.source
+        if isinstance(source, RenderedCube):
+            source = CubeMap(tuple(np.ascontiguousarray(rendered[name]) for name in source.targets), "scene")
+        elif isinstance(source, PassInput):
+            continue  # the peel's depth inputs: the A-buffer does their work
+        bound[binding.unit] = (source, binding.sampler)
+    return mesh_uniforms(item.program, item.uniforms, bound)
+
+
+def fragments_passing(item, framebuffer: Framebuffer, rendered: dict):
+    """(record, [(tri, x, y, primitive, pixel, z), ...]): a mesh draw's fragments that pass the
+    depth test against the framebuffer, without writing depth."""
+    size = (framebuffer.color.shape[1], framebuffer.color.shape[0])
+    depth_buffer = framebuffer.depth.reshape(-1)
+    passed = []
+
+    def test(pixel, depth_fixed, primitive, record, frags, z):
+        keep = depth_test_no_write(item.state.depth, depth_buffer, pixel, depth_fixed)
+        passed.append((frags.triangle[keep], frags.x[keep], frags.y[keep], primitive[keep], pixel[keep], z[keep]))
+
+    record = draw(gl_state(item, size), item, uniforms_of(item, rendered), 0, test)
+    return record, passed
+
+
+def blended_draw(item, framebuffer: Framebuffer, rendered: dict) -> None:
+    """A blended mesh draw: depth-tested against what is drawn without writing depth, shaded,
+    and blended in primitive order."""
+    record, passed = fragments_passing(item, framebuffer, rendered)
+    for tri, x, y, order, pixel, z in passed:
+        blend(framebuffer, pixel, order, shade(record, tri, x, y), item.state.blend)
+
+
+def peel(p, framebuffer: Framebuffer, rendered: dict) -> None:
+    """Depth peeling's result by its definition: every fragment of the pass's draws in front of
+    the opaque depth, in an A-buffer, resolved nearest first to at most ``p.peel.layers``."""
+    pixels, zs, orders, colors = [], [], [], []
+    submitted = 0
+    for item in p.draws:
+        record, passed = fragments_passing(item, framebuffer, rendered)
+        for tri, x, y, order, pixel, z in passed:
+            pixels.append(pixel)
+            zs.append(z)
+            orders.append(order + submitted)
+            colors.append(shade(record, tri, x, y))
+        submitted += len(record.triangles)
+    if pixels:
+        resolve_abuffer(framebuffer, np.concatenate(pixels), np.concatenate(zs), np.concatenate(orders),
+                        np.concatenate(colors), p.peel.layers)
+
+
+def sky(item, framebuffer: Framebuffer, rendered: dict) -> None:
+    """sky.frag over the full-screen triangle: every pixel, no depth test, no depth write."""
+    size = (framebuffer.color.shape[1], framebuffer.color.shape[0])
+    environment = next(b.source for b in item.textures if b.unit == int(item.uniforms["u_environment"]))
+    framebuffer.color.reshape(-1, 4)[:] = float_to_unorm8(
+        sky_fragment_shader(item.uniforms["u_inverse_view_projection"], size, environment))

@@ -7,10 +7,12 @@ as in shaders/mesh_varyings.glsl.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
+from ..constants import SOLID_TEXTURES
+from ..lighting import LightArrays, MaterialTerms
 from .cubemap import sample_cube, sample_volume
 from .shading import dot, illuminate, normalize, reflect
 from .solid import solid_color
@@ -41,28 +43,34 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @dataclass
 class MeshUniforms:
-    """The uniforms and samplers of mesh.vert and mesh.frag (see glpipe/gpu/renderer.py)."""
+    """What mesh.vert and mesh.frag read, from a plan's draw item (:func:`mesh_uniforms`).
 
-    mvp: np.ndarray        # (4, 4) float32
-    model: np.ndarray      # (4, 4) float32
-    normal: np.ndarray     # (3, 3) float32
-    eye: np.ndarray        # (3,) float32
-    lights: object         # LightArrays
-    terms: object          # MaterialTerms
+    The lights' packed arrays and the light-times-material products are the draw's uniforms of
+    the same GLSL names; the specialisation (light count, point mask, attenuation, Blinn) its
+    program's #defines. Samplers pair each bound texture with its sampler state.
+    """
+
+    mvp: np.ndarray        # (4, 4) float32   u_mvp
+    model: np.ndarray      # (4, 4) float32   u_model
+    normal: np.ndarray     # (3, 3) float32   u_normal_matrix
+    eye: np.ndarray        # (3,) float32     u_eye
+    lights: LightArrays
+    terms: MaterialTerms
     shininess: float
-    uv_scale: np.ndarray = field(default_factory=lambda: np.ones(2, dtype=F32))
-    opacity: float = 1.0
-    bump_scale: float = 1.0
-    texture: Sampler | None = None
-    specular_map: Sampler | None = None
-    bump_map: Sampler | None = None
-    solid: str | None = None              # a solid texture's name
-    solid_scale: float = 1.0
-    volume: object = None                 # a glpipe.environment.Volume
-    volume_min: np.ndarray | None = None  # (3,) its box in object space
-    volume_size: np.ndarray | None = None
-    environment: object = None            # a glpipe.environment.CubeMap to reflect
-    reflectivity: float = 0.0
+    uv_scale: np.ndarray
+    opacity: float
+    bump_scale: float
+    bump_texel: np.ndarray | None
+    texture: Sampler | None
+    specular_map: Sampler | None
+    bump_map: Sampler | None
+    solid: str | None              # a solid texture's name
+    solid_scale: float
+    volume: object                 # a glpipe.environment.Volume
+    volume_min: np.ndarray | None  # (3,) its box in object space
+    volume_size: np.ndarray | None
+    environment: object            # a glpipe.environment.CubeMap to reflect
+    reflectivity: float
 
     @property
     def uses_uv(self) -> bool:
@@ -71,6 +79,53 @@ class MeshUniforms:
     @property
     def uses_object_position(self) -> bool:
         return self.solid is not None or self.volume is not None
+
+
+FILTER_MODES = {"nearest": "nearest", "linear": "linear", "linear_mipmap_linear": "mipmap"}
+WRAP_MODES = {"repeat": "repeat", "clamp_to_edge": "clamp", "mirrored_repeat": "mirror"}
+
+
+def texture_sampler(texture, state) -> Sampler:
+    """A 2D texture with a plan's SamplerState, as the reference's sampler implements it."""
+    mag = "nearest" if state.min_filter == "nearest" else "linear"
+    if state.min_filter not in FILTER_MODES or state.mag_filter != mag or state.wrap_s != state.wrap_t \
+            or state.wrap_s not in WRAP_MODES or state.max_anisotropy != 1.0:
+        raise NotImplementedError(f"the reference samples nearest, linear or linear_mipmap_linear with one wrap "
+                                  f"for s and t and no anisotropy, not {state}")
+    return Sampler(texture, FILTER_MODES[state.min_filter], WRAP_MODES[state.wrap_s])
+
+
+def mesh_uniforms(program, uniforms: dict, bound: dict) -> MeshUniforms:
+    """The MeshUniforms of a draw item: ``program`` its plan Program, ``uniforms`` GLSL name ->
+    value, ``bound`` unit -> (texture source, SamplerState), sources already resolved."""
+    define = program.define
+
+    def unit_of(name):
+        value = uniforms.get(name)
+        return bound.get(int(value)) if value is not None else None
+
+    def sampler(name):
+        found = unit_of(name)
+        return None if found is None else texture_sampler(*found)
+
+    lights = LightArrays(count=int(define("LIGHT_COUNT")), point_mask=int(define("POINT_LIGHT_MASK")),
+                         vectors=uniforms["u_light_vector"], colors=None, ambient=None,
+                         attenuation=int(define("ATTENUATION")), coefficients=uniforms["u_attenuation_coefficients"],
+                         blinn=define("BLINN") == "true")
+    terms = MaterialTerms(uniforms["u_ambient_term"], uniforms["u_light_diffuse"], uniforms["u_light_specular"])
+    solid = int(define("SOLID", 0))
+    volume = unit_of("u_volume") if define("HAS_VOLUME") else None
+    environment = unit_of("u_environment") if define("HAS_REFLECTION") else None
+    return MeshUniforms(
+        uniforms["u_mvp"], uniforms["u_model"], uniforms["u_normal_matrix"], uniforms["u_eye"], lights, terms,
+        float(uniforms["u_shininess"]), uniforms["u_uv_scale"], float(uniforms["u_opacity"]),
+        float(uniforms["u_bump_scale"]), uniforms.get("u_bump_texel"),
+        sampler("u_texture") if define("HAS_TEXTURE") else None,
+        sampler("u_specular_map") if define("HAS_SPECULAR_MAP") else None,
+        sampler("u_bump_map") if define("HAS_BUMP") else None,
+        SOLID_TEXTURES[solid - 1] if solid else None, float(uniforms["u_solid_scale"]),
+        None if volume is None else volume[0], uniforms.get("u_volume_min"), uniforms.get("u_volume_size"),
+        None if environment is None else environment[0], float(uniforms["u_reflectivity"]))
 
 
 @dataclass
@@ -116,9 +171,8 @@ def bumped(N: np.ndarray, tangent: np.ndarray, uv: np.ndarray, u: MeshUniforms) 
     """mesh.frag's bumped(): N' = normalize(N - bump_scale (dh/du T + dh/dv B))."""
     T = normalize(tangent[:, :3] - N * dot(N, tangent[:, :3])[:, None])
     B = tangent[:, 3:4] * cross(N, T)
-    w, h = u.bump_map.texture.size
-    du = np.array([F32(1.0) / F32(w), 0], dtype=F32)
-    dv = np.array([0, F32(1.0) / F32(h)], dtype=F32)
+    du = np.array([u.bump_texel[0], 0], dtype=F32)
+    dv = np.array([0, u.bump_texel[1]], dtype=F32)
     height = lambda st: sample(u.bump_map, st, np.zeros(len(st), dtype=F32))[:, 0]  # textureLod(..., 0.0).r
     dh_du = F32(0.5) * (height(uv + du) - height(uv - du))
     dh_dv = F32(0.5) * (height(uv + dv) - height(uv - dv))

@@ -57,16 +57,14 @@ def shape_mask(shape, size, clip=None) -> np.ndarray:
     return mask & window_mask(window, size)
 
 
-def draw_shapes(shapes, color: np.ndarray, size, clip=None) -> None:
-    """Draw ``shapes`` in order over ``color`` ((H, W, 4) uint8, GL row order), no depth test."""
-    for shape in shapes:
-        if shape.type == "partition":
-            # the seed's partition of the plane: F > 0, F < 0 and the curve F = 0 between them
-            part = curves.partition(parse(shape.expression, allowed=("x", "y")), shape.view, size)
-            inside = window_mask(clip.window if clip is not None else None, size)
-            for value, rgba in ((1, shape.positive_color), (-1, shape.negative_color), (0, shape.color)):
-                color[(part == value) & inside] = float_to_unorm8(np.asarray(rgba, dtype=np.float32))
-            continue
-        mask = shape_mask(shape, size, clip)
-        color[mask] = float_to_unorm8(np.asarray(shape.color, dtype=np.float32))
-
+def draw_shape(shape, color: np.ndarray, size, clip=None) -> None:
+    """Draw one shape over ``color`` ((H, W, 4) uint8, GL row order), no depth test."""
+    if shape.type == "partition":
+        # the seed's partition of the plane: F > 0, F < 0 and the curve F = 0 between them
+        part = curves.partition(parse(shape.expression, allowed=("x", "y")), shape.view, size)
+        inside = window_mask(clip.window if clip is not None else None, size)
+        for value, rgba in ((1, shape.positive_color), (-1, shape.negative_color), (0, shape.color)):
+            color[(part == value) & inside] = float_to_unorm8(np.asarray(rgba, dtype=np.float32))
+        return
+    mask = shape_mask(shape, size, clip)
+    color[mask] = float_to_unorm8(np.asarray(shape.color, dtype=np.float32))

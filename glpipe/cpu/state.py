@@ -5,6 +5,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..plan import DepthState  # the depth test's state (spec 17.3.4), as the plan's draws carry it
+
 SUBPIXEL_BITS = 8  # llvmpipe's (and most GPUs') sub-pixel precision of window coordinates
 DEPTH_BITS = 24    # the depth buffer: unsigned normalized, as GL_DEPTH_COMPONENT24
 
@@ -30,15 +32,6 @@ class RasterState:
     cull_face: str = "back"
     # screen-space affine interpolation instead of perspective-correct (GLSL `noperspective`)
     perspective_correct: bool = True
-
-
-@dataclass
-class DepthState:
-    """The depth test (spec 17.3.4): GL_DEPTH_TEST, glDepthFunc, glDepthMask."""
-
-    test_enabled: bool = True
-    func: str = "less"
-    write: bool = True
 
 
 @dataclass
