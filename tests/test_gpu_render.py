@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import io
 import json
+import threading
 
 import numpy as np
 import pytest
@@ -253,7 +254,7 @@ def test_no_context_message_names_packages(monkeypatch):
     def unavailable():
         raise OSError("library not found")
 
-    monkeypatch.setattr(context, "_contexts", {})
+    monkeypatch.setattr(context, "_local", threading.local())  # this thread has made no context yet
     monkeypatch.setattr(context, "_CREATORS", {"egl": unavailable, "osmesa": unavailable})
     with pytest.raises(glpipe.ContextError) as info:
         context.gl_context("auto")

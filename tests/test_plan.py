@@ -191,12 +191,32 @@ def counting(monkeypatch, owner, name, counts, key):
 
 def test_both_backends_perform_the_plans_draws_and_renders(gpu, monkeypatch):
     """A BSP scene with a dynamic cube map: one plan, the same draws and targets on both."""
-    scene = glpipe.load_scene(SCENES / "dynamic_reflection.toml")
-    scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, hidden_surface="bsp", size=(64, 48)))
-    objects = tuple(dataclasses.replace(o, params=(("subdivisions", 2),)) if o.mesh == "icosphere" else o
-                    for o in scene.objects)
-    scene = dataclasses.replace(scene, objects=tuple(
-        dataclasses.replace(o, material=dataclasses.replace(o.material, cubemap_size=16)) for o in objects))
+    scene = scene_from("""
+[render]
+size = [48, 40]
+hidden_surface = "bsp"
+cull = "none"
+[environment]
+cubemap = "gradient_sky"
+[camera]
+eye = [0.0, 1.0, 4.0]
+[[objects]]
+mesh = "icosphere"
+params = { subdivisions = 1 }
+scale = 0.6
+[objects.material]
+reflectivity = 0.8
+environment = "scene"
+cubemap_size = 8
+[[objects]]
+mesh = "box"
+translate = [-1.4, 0.0, 0.0]
+rotate = [0.0, 30.0, 0.0]
+[[objects]]
+mesh = "box"
+translate = [1.4, 0.0, -0.5]
+scale = [0.5, 1.5, 0.5]
+""")
     the_plan = planning.plan(scene)
     assert len(the_plan.targets) == 7  # six faces of the mirror's cube map, then the picture
     expected = len(the_plan.draws())

@@ -18,6 +18,14 @@ _pool: ThreadPoolExecutor | None = None
 _pool_size = 0
 
 
+def _after_fork_in_child() -> None:
+    global _pool, _pool_size
+    _pool, _pool_size = None, 0  # the parent's worker threads do not exist in a fork() child
+
+
+os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
 def threads() -> int:
     value = os.environ.get("GLPIPE_THREADS", "")
     return max(1, int(value)) if value.isdigit() else (os.cpu_count() or 1)

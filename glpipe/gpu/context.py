@@ -1,12 +1,19 @@
 """Headless OpenGL contexts: EGL through moderngl first, OSMesa as the fallback.
 
 Choose with ``gl_context("egl" | "osmesa" | "auto")``, the ``--gl`` option or the GLPIPE_GL
-variable. One context per process is created and then reused by every render.
+variable. A GL context is current in one thread only, so each thread gets its own: the first
+call in a thread creates that thread's context, and every later call in it reuses it.
+
+A context does not survive ``fork()`` (the driver's own threads stay in the parent, and a
+render in the child would wait for them forever): a child forked after the parent made a
+context gets a ContextError that says to use the spawn start method; a child forked before
+any context existed makes its own.
 """
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+import threading
+from dataclasses import dataclass, field
 
 from ..errors import ContextError
 
@@ -15,15 +22,36 @@ REQUIRED_GL = 330
 GL_SHADING_LANGUAGE_VERSION = 0x8B8C
 PACKAGES = {"egl": "libegl1 libegl-mesa0 libgl1-mesa-dri", "osmesa": "libosmesa6"}
 
-_contexts: dict[str, "GLContext"] = {}
+_local = threading.local()   # .contexts: kind -> GLContext, this thread's
+_forked_with_context = False  # this process is a fork() child of one that had made a context
+_made_any = False
 
 
-@dataclass
+def _thread_contexts() -> dict:
+    contexts = getattr(_local, "contexts", None)
+    if contexts is None:
+        contexts = _local.contexts = {}
+    return contexts
+
+
+def _after_fork_in_child() -> None:
+    global _forked_with_context, _local
+    _forked_with_context = _forked_with_context or _made_any
+    _local = threading.local()  # the parent's contexts are not this process's to use
+
+
+os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
+@dataclass(eq=False)
 class GLContext:
-    """A current moderngl context and how it was made (``kind`` is "egl" or "osmesa")."""
+    """A moderngl context current in thread ``thread`` and how it was made (``kind`` is "egl"
+    or "osmesa")."""
 
     ctx: object
     kind: str
+    thread: int = field(default_factory=threading.get_ident)
+    renderer: object = None  # the GpuRenderer get_renderer keeps for this context
 
     def function(self, name: str, restype, argtypes):
         """A GL entry point moderngl does not expose, as a ctypes function (or None if missing).
@@ -104,8 +132,14 @@ def requested_kind(kind: str | None = None) -> str:
 
 
 def gl_context(kind: str | None = None) -> GLContext:
-    """The process's GL context of ``kind``; created on first use. Raises ContextError."""
+    """This thread's GL context of ``kind``; created on first use. Raises ContextError."""
+    global _made_any
     kind = requested_kind(kind)
+    if _forked_with_context:
+        raise ContextError("no OpenGL context in a process forked after its parent made one (the driver's threads "
+                           "stay in the parent): start workers with multiprocessing's spawn start method "
+                           "(multiprocessing.get_context(\"spawn\")), or render in the parent")
+    _contexts = _thread_contexts()
     if kind in _contexts:
         return _contexts[kind]
     if kind == "auto" and _contexts:
@@ -118,6 +152,7 @@ def gl_context(kind: str | None = None) -> GLContext:
             reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             tried.append(f"{candidate.upper()}: {reason} (Debian: {PACKAGES[candidate]})")
             continue
+        _made_any = True
         _contexts[candidate] = context
         if kind == "auto":
             _contexts["auto"] = context

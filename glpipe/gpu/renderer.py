@@ -8,6 +8,7 @@ state, writes the uniforms whose bytes changed, and draws. GL objects live in on
 """
 from __future__ import annotations
 
+import threading
 import weakref
 
 import numpy as np
@@ -58,7 +59,12 @@ class GpuRenderer:
         return self.execute(plan(scene))
 
     def execute(self, the_plan: Plan) -> Frame:
-        """Run every pass of ``the_plan``; the Frame holds its FRAME target."""
+        """Run every pass of ``the_plan``; the Frame holds its FRAME target.
+
+        Called from a thread other than its context's, it runs on that thread's own renderer
+        (a GL context is current in one thread only)."""
+        if threading.get_ident() != self.context.thread:
+            return get_renderer(self.context.kind).execute(the_plan)
         self._state = {}  # nothing is assumed about the context's state at the start
         rendered = {}     # offscreen target name -> its colour, GL rows
         try:
@@ -86,7 +92,7 @@ class GpuRenderer:
         self._use(fbo, p.size)
         if p.clear_color is not None or p.clear_depth is not None:
             self.ctx.scissor = None
-            self._state.pop("scissor", None)
+            self._forget("scissor")
             fbo.color_mask = (True, True, True, True)
             fbo.depth_mask = True
             fbo.clear(*(p.clear_color or (0.0, 0.0, 0.0, 0.0)), depth=1.0 if p.clear_depth is None else p.clear_depth)
@@ -101,12 +107,17 @@ class GpuRenderer:
             self.draw(draw, fbo, inputs, rendered)
         return fbo
 
+    def _forget(self, name: str) -> None:
+        """A piece of state was set outside ``_apply``: set it again at the next draw."""
+        self._state.pop(name, None)
+        self._state.pop("fixed", None)
+
     def _use(self, fbo, size) -> None:
         fbo.use()
         self.ctx.viewport = (0, 0, *size)
         # moderngl keeps the write masks per framebuffer and applies them on use()
-        self._state.pop("color_mask", None)
-        self._state.pop("depth_write", None)
+        for name in ("color_mask", "depth_write", "fixed"):
+            self._state.pop(name, None)
 
     def draw(self, draw: Draw, fbo, inputs: dict, rendered: dict) -> None:
         """One draw item: its state, program, textures and samplers, changed uniforms, the call."""
@@ -130,6 +141,8 @@ class GpuRenderer:
         """Set every piece of fixed-function state the item names (skipping values already set)."""
         import moderngl
 
+        if self._state.get("fixed") is state:
+            return
         blend, cull, depth = state.blend, state.cull, state.depth
         wanted = {
             "enable": (moderngl.DEPTH_TEST if depth.test else 0) | (moderngl.CULL_FACE if cull.enabled else 0)
@@ -155,13 +168,14 @@ class GpuRenderer:
             else:
                 setattr(ctx, name, value)
             self._state[name] = value
+        self._state["fixed"] = state
 
     def _winding(self, count: Draw, size, inputs: dict, rendered: dict) -> None:
         """A self-intersecting polygon's winding numbers, counted by its fan into a float texture."""
         texture, target = self.resources.get(("winding", tuple(size)), lambda: self._float_target(size))
         self._use(target, size)
         self.ctx.scissor = None
-        self._state.pop("scissor", None)
+        self._forget("scissor")
         target.clear(0.0, 0.0, 0.0, 0.0)
         self.draw(count, target, inputs, rendered)
         inputs["winding"] = texture
@@ -185,7 +199,7 @@ class GpuRenderer:
             target = peel["targets"][k]
             target.depth_mask = True
             self.ctx.scissor = None
-            self._state.pop("scissor", None)
+            self._forget("scissor")
             target.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
             # then the layer's depth output alone, to beyond every z: "nothing here" for the next pass
             peel["clear_depth"][k % 2].clear(2.0, 2.0, 2.0, 2.0)
@@ -341,13 +355,10 @@ def _uniform_bytes(program, values: dict) -> dict:
     return out
 
 
-_renderers: dict[int, GpuRenderer] = {}
-
-
 def get_renderer(kind: str | None = None) -> GpuRenderer:
-    """The process-wide renderer on the context of ``kind`` (see ``gl_context``)."""
+    """This thread's renderer on its context of ``kind`` (see ``gl_context``): made once, kept
+    with the context."""
     context = gl_context(kind)
-    key = id(context)
-    if key not in _renderers:
-        _renderers[key] = GpuRenderer(context)
-    return _renderers[key]
+    if context.renderer is None:
+        context.renderer = GpuRenderer(context)
+    return context.renderer
