@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import GlpipeError
+from .keys import MAX_EXPRESSION_DEPTH, MAX_EXPRESSION_LENGTH, MAX_NUMBER_LENGTH
 
 FUNCTIONS = {"sin": 1, "cos": 1, "tan": 1, "sqrt": 1, "abs": 1, "exp": 1, "log": 1, "min": 2, "max": 2}
 CONSTANTS = {"pi": math.pi, "e": math.e}
@@ -45,47 +46,84 @@ class Expression:
         return _glsl(self.tree.body)
 
 
+def _quote(text: str) -> str:
+    """``text`` for an error message: quoted, and cut short so the message stays one readable line."""
+    return repr(text) if len(text) <= 60 else repr(text[:50]) + f"... ({len(text)} characters)"
+
+
 def parse(text: str, allowed=VARIABLES) -> Expression:
-    """Check and parse ``text``; raises ExpressionError naming what is wrong."""
+    """Check and parse ``text``; raises ExpressionError naming what is wrong.
+
+    Limits (glpipe/keys.py): MAX_EXPRESSION_LENGTH characters, MAX_EXPRESSION_DEPTH nested
+    operations and calls (the evaluators recurse once per level), number literals of at most
+    MAX_NUMBER_LENGTH characters whose value is a finite float.
+    """
     if not isinstance(text, str) or not text.strip():
         raise ExpressionError("expected an expression such as x^2 - y, got nothing")
+    if len(text) > MAX_EXPRESSION_LENGTH:
+        raise ExpressionError(f"expected an expression of at most {MAX_EXPRESSION_LENGTH} characters, "
+                              f"got {len(text)} characters")
     try:
         tree = ast.parse(text.replace("^", "**"), mode="eval")
     except SyntaxError as exc:
         column = f" at column {exc.offset}" if exc.offset else ""
-        raise ExpressionError(f"expression {text!r} does not parse{column}") from None
+        raise ExpressionError(f"expression {_quote(text)} does not parse{column}") from None
+    except (RecursionError, MemoryError):
+        raise ExpressionError(f"expression {_quote(text)}: nested more than {MAX_EXPRESSION_DEPTH} levels deep") from None
+    text_for_errors = _quote(text)
+    _check_depth(tree.body, text_for_errors)
     used: list[str] = []
     for node in ast.walk(tree):
         if isinstance(node, (ast.Expression, ast.Load)) or type(node) in _OPERATORS or isinstance(node, (ast.USub, ast.UAdd)):
             continue
         if isinstance(node, ast.BinOp):
             if type(node.op) not in _OPERATORS:
-                raise ExpressionError(f"expression {text!r}: operator not allowed (allowed: + - * / ^)")
+                raise ExpressionError(f"expression {text_for_errors}: operator not allowed (allowed: + - * / ^)")
         elif isinstance(node, ast.UnaryOp):
             if not isinstance(node.op, (ast.USub, ast.UAdd)):
-                raise ExpressionError(f"expression {text!r}: operator not allowed (allowed: + - * / ^)")
+                raise ExpressionError(f"expression {text_for_errors}: operator not allowed (allowed: + - * / ^)")
         elif isinstance(node, ast.Constant):
             if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
-                raise ExpressionError(f"expression {text!r}: only numbers are allowed as constants, got {node.value!r}")
+                raise ExpressionError(f"expression {text_for_errors}: only numbers are allowed as constants, "
+                                      f"got {_quote(repr(node.value))}")
+            length = node.end_col_offset - node.col_offset if node.end_col_offset is not None else 0
+            if length > MAX_NUMBER_LENGTH:
+                raise ExpressionError(f"expression {text_for_errors}: expected numbers of at most {MAX_NUMBER_LENGTH} "
+                                      f"characters, got a number of {length}")
+            if not math.isfinite(float(node.value)):
+                raise ExpressionError(f"expression {text_for_errors}: expected finite numbers, got {node.value!r}")
         elif isinstance(node, ast.Name):
             if node.id in FUNCTIONS:
                 continue  # checked as a call
             if node.id not in CONSTANTS and node.id not in allowed:
                 names = ", ".join([*allowed, *CONSTANTS])
-                raise ExpressionError(f"expression {text!r}: unknown name {node.id!r} (allowed: {names})")
+                raise ExpressionError(f"expression {text_for_errors}: unknown name {node.id!r} (allowed: {names})")
             if node.id in allowed and node.id not in used:
                 used.append(node.id)
         elif isinstance(node, ast.Call):
             name = node.func.id if isinstance(node.func, ast.Name) else None
             if name not in FUNCTIONS or node.keywords:
-                raise ExpressionError(f"expression {text!r}: unknown function (allowed: {' '.join(FUNCTIONS)})")
+                raise ExpressionError(f"expression {text_for_errors}: unknown function (allowed: {' '.join(FUNCTIONS)})")
             if len(node.args) != FUNCTIONS[name]:
-                raise ExpressionError(f"expression {text!r}: {name}() takes {FUNCTIONS[name]} argument(s), "
+                raise ExpressionError(f"expression {text_for_errors}: {name}() takes {FUNCTIONS[name]} argument(s), "
                                       f"got {len(node.args)}")
         else:
-            raise ExpressionError(f"expression {text!r}: {type(node).__name__.lower()} is not allowed "
+            raise ExpressionError(f"expression {text_for_errors}: {type(node).__name__.lower()} is not allowed "
                                   "(numbers, x y t, + - * / ^ and the listed functions only)")
     return Expression(text, tree, tuple(used))
+
+
+def _check_depth(root, text_for_errors: str) -> None:
+    """Refuse trees nested past MAX_EXPRESSION_DEPTH operations and calls, walking without recursion."""
+    stack = [(root, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if isinstance(node, (ast.BinOp, ast.UnaryOp, ast.Call)):
+            depth += 1
+            if depth > MAX_EXPRESSION_DEPTH:
+                raise ExpressionError(f"expression {text_for_errors}: nested more than {MAX_EXPRESSION_DEPTH} "
+                                      "levels deep")
+        stack.extend((child, depth) for child in ast.iter_child_nodes(node))
 
 
 def _evaluate(node, values):

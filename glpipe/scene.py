@@ -1,8 +1,10 @@
 """Scene description: dataclasses and the TOML loader.
 
-A scene file is TOML (stdlib ``tomllib``). Every key has a default; an unknown key, a wrong type, a
-wrong length or an unknown choice is a :class:`SceneError` that names the file, the line where it
-can be found, the key path (``objects[2].material.shininess``) and what was expected.
+A scene file is TOML (stdlib ``tomllib``). Every key is a row of ``glpipe/keys.py``, which gives
+the dataclass defaults below and what the loader checks. An unknown key, a wrong type, a wrong
+length, an unknown choice, a key that does not apply to its shape's or light's type, or a value
+past a limit is a :class:`SceneError` that names the file, the line where it can be found, the
+key path (``objects[2].material.shininess``) and what was expected.
 """
 from __future__ import annotations
 
@@ -14,98 +16,92 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from . import keys
 from .errors import SceneError
+# the choices are declared with their keys; these names are still imported from here
+from .keys import (  # noqa: F401
+    ATTENUATION_MODES, CLIP_ALGORITHMS, CULL_MODES, FILL_RULES, LIGHT_TYPES, LINE_ALGORITHMS,
+    PROJECTIONS, SHADING_MODES, SHAPE_TYPES, SOLID_TEXTURES, SPECULAR_MODELS, TEXTURE_FILTERS, TEXTURE_WRAPS)
 
-SHADING_MODES = ("flat", "gouraud", "phong")
-CULL_MODES = ("back", "front", "none")
-LIGHT_TYPES = ("point", "directional")
-ATTENUATION_MODES = ("none", "inverse_square", "seed", "gl")
-SPECULAR_MODELS = ("phong", "blinn")
-PROJECTIONS = ("perspective", "orthographic")
-TEXTURE_FILTERS = ("nearest", "linear", "mipmap")
-TEXTURE_WRAPS = ("repeat", "clamp", "mirror")
-SOLID_TEXTURES = ("checker3d", "wood", "marble", "noise")  # their SOLID_* numbers are 1, 2, 3, 4
 MESH_FILE_SUFFIXES = (".obj", ".ply", ".stl", ".gltf", ".glb", ".off")
+
+# every default below is the key's row in glpipe/keys.py: one place for each
+_d = keys.default
 
 
 @dataclass(frozen=True)
 class RenderSettings:
-    size: tuple[int, int] = (256, 256)
-    background: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
-    shading: str = "phong"
-    cull: str = "back"
+    size: tuple[int, int] = _d("render.size")
+    background: tuple[float, float, float, float] = _d("render.background")
+    shading: str = _d("render.shading")
+    cull: str = _d("render.cull")
     # false: every varying is interpolated screen-space affine (GLSL noperspective)
-    perspective_correct: bool = True
+    perspective_correct: bool = _d("render.perspective_correct")
     # "bsp": the painter's algorithm over a BSP tree, depth test off (glpipe/painter.py)
-    hidden_surface: str = "zbuffer"
+    hidden_surface: str = _d("render.hidden_surface")
     # "abuffer": transparent fragments resolved per pixel in depth order (CPU: an A-buffer, GPU:
     # depth peeling), instead of objects sorted back to front
-    transparency: str = "sorted"
+    transparency: str = _d("render.transparency")
 
 
 @dataclass(frozen=True)
 class Camera:
-    eye: tuple[float, float, float] = (0.0, 0.0, 3.0)
-    target: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    up: tuple[float, float, float] = (0.0, 1.0, 0.0)
-    fov_y: float = 45.0
-    near: float = 0.1
-    far: float = 100.0
-    projection: str = "perspective"
-    ortho_height: float = 2.0
+    eye: tuple[float, float, float] = _d("camera.eye")
+    target: tuple[float, float, float] = _d("camera.target")
+    up: tuple[float, float, float] = _d("camera.up")
+    fov_y: float = _d("camera.fov_y")
+    near: float = _d("camera.near")
+    far: float = _d("camera.far")
+    projection: str = _d("camera.projection")
+    ortho_height: float = _d("camera.ortho_height")
 
 
 @dataclass(frozen=True)
 class Lighting:
-    ambient: tuple[float, float, float] = (0.2, 0.2, 0.2)
-    attenuation: str = "none"
+    ambient: tuple[float, float, float] = _d("lighting.ambient")
+    attenuation: str = _d("lighting.attenuation")
     # kc, kl, kq of the "gl" mode: 1 / (kc + kl d + kq d^2)
-    attenuation_coefficients: tuple[float, float, float] = (1.0, 0.0, 0.0)
-    specular: str = "phong"
+    attenuation_coefficients: tuple[float, float, float] = _d("lighting.attenuation_coefficients")
+    specular: str = _d("lighting.specular")
 
 
 @dataclass(frozen=True)
 class Light:
-    type: str = "point"
-    position: tuple[float, float, float] = (2.0, 2.0, 2.0)
+    type: str = _d("lights.type")
+    position: tuple[float, float, float] = _d("lights.position")
     # direction the light travels, for directional lights (from the light towards the scene)
-    direction: tuple[float, float, float] = (-1.0, -1.0, -1.0)
-    color: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    direction: tuple[float, float, float] = _d("lights.direction")
+    color: tuple[float, float, float] = _d("lights.color")
 
 
 @dataclass(frozen=True)
 class Material:
-    ambient: tuple[float, float, float] = (0.8, 0.8, 0.8)
-    diffuse: tuple[float, float, float] = (0.8, 0.8, 0.8)
-    specular: tuple[float, float, float] = (0.5, 0.5, 0.5)
-    shininess: float = 32.0
+    # the loader gives k_a = k_d when ambient is not set
+    ambient: tuple[float, float, float] = _d("objects.material.ambient")
+    diffuse: tuple[float, float, float] = _d("objects.material.diffuse")
+    specular: tuple[float, float, float] = _d("objects.material.specular")
+    shininess: float = _d("objects.material.shininess")
     # textures: a built-in name ("checker", "uv_grid") or an absolute image path; None = none
-    texture: str | Path | None = None
-    texture_filter: str = "mipmap"
-    texture_wrap: str = "repeat"
-    uv_scale: tuple[float, float] = (1.0, 1.0)
-    specular_map: str | Path | None = None
-    bump_map: str | Path | None = None
-    bump_scale: float = 1.0
-    opacity: float = 1.0
+    texture: str | Path | None = _d("objects.material.texture")
+    texture_filter: str = _d("objects.material.texture_filter")
+    texture_wrap: str = _d("objects.material.texture_wrap")
+    uv_scale: tuple[float, float] = _d("objects.material.uv_scale")
+    specular_map: str | Path | None = _d("objects.material.specular_map")
+    bump_map: str | Path | None = _d("objects.material.bump_map")
+    bump_scale: float = _d("objects.material.bump_scale")
+    opacity: float = _d("objects.material.opacity")
     # environment mapping: the mirror direction's colour mixed in by reflectivity
-    reflectivity: float = 0.0
-    environment: str | None = None     # "scene": a dynamic cube map seen from the object's centre
-    cubemap_size: int = 128
+    reflectivity: float = _d("objects.material.reflectivity")
+    environment: str | None = _d("objects.material.environment")  # "scene": a dynamic cube map from the object's centre
+    cubemap_size: int = _d("objects.material.cubemap_size")
     # solid (3D) textures, in object space
-    solid_texture: str | None = None
-    solid_scale: float = 4.0
-    volume: Path | None = None
+    solid_texture: str | None = _d("objects.material.solid_texture")
+    solid_scale: float = _d("objects.material.solid_scale")
+    volume: Path | None = _d("objects.material.volume")
 
     @property
     def transparent(self) -> bool:
         return self.opacity < 1.0
-
-
-SHAPE_TYPES = ("line", "polyline", "polygon", "circle", "curve", "partition", "explicit", "parametric")
-CLIP_ALGORITHMS = ("sutherland-hodgman", "cohen-sutherland")
-LINE_ALGORITHMS = ("bresenham", "dda")
-FILL_RULES = ("even-odd", "non-zero")
 
 
 @dataclass(frozen=True)
@@ -113,55 +109,56 @@ class Shape:
     """A 2D primitive drawn over the image in pixel coordinates (origin bottom-left, y up).
 
     points : ((x, y), ...) for lines, polylines (integer pixels) and polygons
+    Keys that do not apply to ``type`` keep their defaults (the loader refuses them in a file).
     """
 
-    type: str = "line"
-    points: tuple = ()
-    algorithm: str = "bresenham"
-    fill: str = "even-odd"
-    center: tuple[int, int] = (0, 0)
-    radius: int = 1
-    expression: str = ""
-    view: tuple[float, float, float, float] = (-1.0, -1.0, 1.0, 1.0)
-    color: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    type: str = _d("shapes.type")
+    points: tuple = _d("shapes.points")
+    algorithm: str = _d("shapes.algorithm")
+    fill: str = _d("shapes.fill")
+    center: tuple[int, int] = _d("shapes.center")
+    radius: int = _d("shapes.radius")
+    expression: str = _d("shapes.expression")
+    view: tuple[float, float, float, float] = _d("shapes.view")
+    color: tuple[float, float, float, float] = _d("shapes.color")
     # curves: "sign" (F changes sign between pixel centres) or "distance" (|F| / |grad F| < 1/2 pixel)
-    method: str = "sign"
+    method: str = _d("shapes.method")
     # parametric: x(t), y(t) over t_range
-    expression_x: str = ""
-    expression_y: str = ""
-    t_range: tuple[float, float] = (0.0, 1.0)
+    expression_x: str = _d("shapes.expression_x")
+    expression_y: str = _d("shapes.expression_y")
+    t_range: tuple[float, float] = _d("shapes.t_range")
     # partition: the colours of F > 0 and F < 0 (F = 0 takes ``color``)
-    positive_color: tuple[float, float, float, float] = (0.85, 0.45, 0.25, 1.0)
-    negative_color: tuple[float, float, float, float] = (0.2, 0.4, 0.8, 1.0)
+    positive_color: tuple[float, float, float, float] = _d("shapes.positive_color")
+    negative_color: tuple[float, float, float, float] = _d("shapes.negative_color")
 
 
 @dataclass(frozen=True)
 class Clip:
     """[clip]: a window [xmin, ymin, xmax, ymax] in whole pixels that shapes are clipped to."""
 
-    window: tuple[int, int, int, int] | None = None
-    algorithm: str = "sutherland-hodgman"  # for polygons; lines always use Cohen-Sutherland
+    window: tuple[int, int, int, int] | None = _d("clip.window")
+    algorithm: str = _d("clip.algorithm")  # for polygons; lines always use Cohen-Sutherland
 
 
 @dataclass(frozen=True)
 class Environment:
     """[environment]: a cube map (built-in name or absolute path) and whether it is the background."""
 
-    cubemap: str | Path | None = None
-    background: bool = True
+    cubemap: str | Path | None = _d("environment.cubemap")
+    background: bool = _d("environment.background")
 
 
 @dataclass(frozen=True)
 class SceneObject:
-    mesh: str = "icosphere"
+    mesh: str = _d("objects.mesh")
     # built-in primitive parameters, or empty for a mesh file
-    params: tuple[tuple[str, Any], ...] = ()
+    params: tuple[tuple[str, Any], ...] = _d("objects.params")
     # absolute path when ``mesh`` names a file
     mesh_path: Path | None = None
-    translate: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    rotate: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    shading: str | None = None
+    translate: tuple[float, float, float] = _d("objects.translate")
+    rotate: tuple[float, float, float] = _d("objects.rotate")
+    scale: tuple[float, float, float] = _d("objects.scale")
+    shading: str | None = _d("objects.shading")
     material: Material = field(default_factory=Material)
 
     def load_mesh(self):
@@ -235,6 +232,10 @@ def load_scene(path) -> Scene:
 def parse_scene(text: str, path: Path | str = "<scene>") -> Scene:
     """Parse scene TOML ``text``; relative files resolve against ``path``'s folder."""
     path = Path(path)
+    deep = _toml_too_deep(text)
+    if deep is not None:
+        raise SceneError(f"{path}:{deep}: invalid TOML: arrays and inline tables nested more than "
+                         f"{keys.MAX_TOML_DEPTH} deep")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -248,6 +249,9 @@ def parse_scene(text: str, path: Path | str = "<scene>") -> Scene:
             where = str(path)
         reason = re.sub(r" \(at (line|end of document).*", "", msg)
         raise SceneError(f"{where}: invalid TOML: {reason}") from None
+    except RecursionError:
+        # the pre-scan above should have caught it; tomllib recurses once per nesting level
+        raise SceneError(f"{path}: invalid TOML: nested more than {keys.MAX_TOML_DEPTH} deep") from None
     ctx = _Context(path, _key_lines(text))
     root = _Table(ctx, data, "")
     render = _read_render(root.table("render"))
@@ -255,82 +259,142 @@ def parse_scene(text: str, path: Path | str = "<scene>") -> Scene:
     camera = _read_camera(root.table("camera"))
     lighting = _read_lighting(root.table("lighting"))
     light_tables = root.array_of_tables("lights")
+    limit = keys.row("lights").count_limit
+    if len(light_tables) > limit:
+        where = ctx.where(f"lights[{limit}]")
+        where = where if where != str(path) else ctx.where("lights")
+        raise SceneError(f"{where}: lights: expected at most {limit} lights (glpipe.constants.MAX_LIGHTS), "
+                         f"got {len(light_tables)}")
     # no [[lights]] at all gets one default light; an explicit `lights = []` means none
     lights = tuple(_read_light(t) for t in light_tables) if "lights" in data else DEFAULT_LIGHTS
     objects = tuple(_read_object(t, render, environment) for t in root.array_of_tables("objects"))
     compare = _read_compare(root.table("compare"))
-    shapes = tuple(_read_shape(t) for t in root.array_of_tables("shapes"))
+    shapes = tuple(_read_shape(t, render) for t in root.array_of_tables("shapes"))
     clip = _read_clip(root.table("clip"))
     root.finish()
     return Scene(render, camera, lighting, lights, objects, path, compare, environment, shapes, clip)
 
 
+# one token of TOML that can hold brackets without nesting anything: strings and comments
+_TOML_TOKENS = re.compile(r'"""(?:\\.|[^\\])*?"""|\'\'\'.*?\'\'\'|"(?:\\.|[^"\\\n])*"|\'[^\'\n]*\'|#[^\n]*|[\[\]{}\n]',
+                          re.S)
+
+
+def _toml_too_deep(text: str) -> int | None:
+    """The line where arrays and inline tables nest past MAX_TOML_DEPTH, or None. tomllib recurses
+    once per level, so a deep enough file would end in a RecursionError."""
+    depth, line = 0, 1
+    for m in _TOML_TOKENS.finditer(text):
+        token = m.group()
+        if token in "[{":
+            depth += 1
+            if depth > keys.MAX_TOML_DEPTH:
+                return line
+        elif token in "]}":
+            depth -= 1
+        else:
+            line += token.count("\n")
+    return None
+
+
 def _read_clip(t: "_Table") -> Clip:
-    window = t.vec("window", 4, (0, 0, 0, 0)) if "window" in t.data else None
+    window = t.read("window")
     if window is not None:
         if any(v != int(v) for v in window) or window[2] <= window[0] or window[3] <= window[1]:
             t.fail("window", "[xmin, ymin, xmax, ymax] in whole pixels with xmax > xmin and ymax > ymin", list(window))
         window = tuple(int(v) for v in window)
-    clip = Clip(window, t.choice("algorithm", CLIP_ALGORITHMS, Clip().algorithm))
+    clip = Clip(window, t.read("algorithm"))
     t.finish()
     return clip
 
 
-def _read_shape(t: "_Table") -> Shape:
+def _read_shape(t: "_Table", render: RenderSettings) -> Shape:
     from .triangulate import is_simple, signed_area
     from .expressions import ExpressionError, parse
 
-    d = Shape()
-    kind = t.choice("type", SHAPE_TYPES, None)
+    kind = t.read("type", None)  # required: no default
     if kind is None:
         t.fail("type", "a shape type: " + " | ".join(f'"{k}"' for k in SHAPE_TYPES), "nothing (the key is required)")
-    points = tuple(tuple(p) for p in t.vec_array("points", 2, []))
-    algorithm = t.choice("algorithm", LINE_ALGORITHMS, d.algorithm)
-    fill = t.choice("fill", FILL_RULES, d.fill)
-    center = t.vec("center", 2, d.center)
-    radius = t.integer("radius", d.radius, low=0)
-    expression = t.string("expression", d.expression)
-    view = t.vec("view", 4, d.view)
-    color = t.vec("color", 4, d.color)
-    positive = t.vec("positive_color", 4, d.positive_color)
-    negative = t.vec("negative_color", 4, d.negative_color)
-    expression_x = t.string("expression_x", d.expression_x)
-    expression_y = t.string("expression_y", d.expression_y)
-    t_range = t.vec("t_range", 2, d.t_range)
-    method = t.choice("method", ("sign", "distance"), d.method)
-    if kind in ("line", "polyline", "circle"):
-        integral = points if kind != "circle" else (center,)
-        if any(v != int(v) for p in integral for v in p):
-            t.fail("points" if kind != "circle" else "center", "whole pixel coordinates for this algorithm", list(map(list, integral)))
-    needed = {"line": 2, "polyline": 2, "polygon": 3}.get(kind, 0)
-    if kind == "line" and len(points) != 2:
-        t.fail("points", "exactly 2 points [[x1, y1], [x2, y2]]", f"{len(points)} points (count)")
-    if len(points) < needed:
-        t.fail("points", f"at least {needed} points", f"{len(points)} points (count)")
-    if kind == "polygon" and len(points) >= 3 and abs(signed_area(points)) == 0 and is_simple(points):
-        t.fail("points", "a polygon with an area (not all its points on one line)", "a flat polygon (points)")
-    checks = {"curve": [("expression", ("x", "y"))], "partition": [("expression", ("x", "y"))],
-              "explicit": [("expression", ("x",))], "parametric": [("expression_x", ("t",)), ("expression_y", ("t",))]}
-    for key, names in checks.get(kind, []):
+    t.refuse_inapplicable(kind, f"{kind} shape")
+    # keys that do not apply keep the dataclass defaults
+    values = {r.name: t.read(r.name) for r in keys.section("shapes") if r.name != "type" and r.applies_to(kind)}
+    if "points" in values:
+        values["points"] = points = tuple(tuple(p) for p in values["points"])
+        if kind in ("line", "polyline") and any(v != int(v) for p in points for v in p):
+            t.fail("points", "whole pixel coordinates for this algorithm", list(map(list, points)))
+        low, high = {"line": (2, 2), "polyline": (2, keys.MAX_POLYLINE_POINTS),
+                     "polygon": (3, keys.MAX_POLYGON_POINTS)}[kind]
+        if kind == "line" and len(points) != 2:
+            t.fail("points", "exactly 2 points [[x1, y1], [x2, y2]]", f"{len(points)} points (count)")
+        if len(points) < low:
+            t.fail("points", f"at least {low} points", f"{len(points)} points (count)")
+        if len(points) > high:
+            t.fail("points", f"at most {high} points for a {kind}", f"{len(points)} points (count)")
+        if kind == "polygon" and abs(signed_area(points)) == 0 and is_simple(points):
+            t.fail("points", "a polygon with an area (not all its points on one line)", "a flat polygon (points)")
+        if kind in ("line", "polyline"):
+            steps = sum(max(abs(b[0] - a[0]), abs(b[1] - a[1])) for a, b in zip(points[:-1], points[1:]))
+            if steps > keys.MAX_LINE_PIXELS:
+                t.fail("points", f"segments of at most {keys.MAX_LINE_PIXELS:,} pixel steps in all",
+                       f"{int(steps):,} steps (the sum of max(|dx|, |dy|))")
+    if kind == "circle":
+        center = values["center"]
+        if any(v != int(v) for v in center):
+            t.fail("center", "whole pixel coordinates for this algorithm", [list(center)])
+        values["center"] = tuple(int(v) for v in center)
+    parsed = {}
+    for key, names in {"curve": [("expression", ("x", "y"))], "partition": [("expression", ("x", "y"))],
+                       "explicit": [("expression", ("x",))],
+                       "parametric": [("expression_x", ("t",)), ("expression_y", ("t",))]}.get(kind, []):
         try:
-            parse({"expression": expression, "expression_x": expression_x, "expression_y": expression_y}[key], allowed=names)
+            parsed[key] = parse(values[key], allowed=names)
         except ExpressionError as exc:
             raise SceneError(f"{t.ctx.where(t._path(key))}: {t._path(key)}: {exc}") from None
-    if kind == "parametric" and t_range[1] <= t_range[0]:
-        t.fail("t_range", "[t0, t1] with t1 > t0", list(t_range))
-    if kind in ("curve", "partition", "explicit", "parametric"):
+    if "view" in values:
+        view = values["view"]
         if view[2] <= view[0] or view[3] <= view[1]:
             t.fail("view", "[xmin, ymin, xmax, ymax] with xmax > xmin and ymax > ymin", list(view))
-    shape = Shape(kind, points, algorithm, fill, tuple(int(v) for v in center), radius, expression, view, color,
-                  method, expression_x, expression_y, t_range, positive, negative)
+    if kind == "parametric":
+        t_range = values["t_range"]
+        if t_range[1] <= t_range[0]:
+            t.fail("t_range", "[t0, t1] with t1 > t0", list(t_range))
+        count = _parametric_sample_count(parsed["expression_x"], parsed["expression_y"], t_range, values["view"],
+                                         render.size, keys.MAX_CURVE_SAMPLES)
+        if count > keys.MAX_CURVE_SAMPLES:
+            t.fail("t_range", f"a range the curve covers in at most {keys.MAX_CURVE_SAMPLES:,} samples at "
+                              f"render.size {list(render.size)} (no two samples more than half a pixel apart)",
+                   f"{list(t_range)} (more than {keys.MAX_CURVE_SAMPLES:,} samples)")
+    shape = Shape(type=kind, **values)
     t.finish()
     return shape
+
+
+def _parametric_sample_count(x, y, t_range, view, size, budget: int) -> int:
+    """How many samples ``glpipe.shapes.parametric_points`` takes, or a number above ``budget``
+    as soon as it would pass it. The same halving steps, counted instead of kept, so that a huge
+    ``t_range`` is refused at load in milliseconds rather than filling memory at render (a test
+    checks the counts agree)."""
+    import numpy as np
+
+    from .shapes import to_pixels
+
+    t = np.linspace(t_range[0], t_range[1], 65)
+    for _ in range(24):
+        px, py = to_pixels(x.evaluate(t=t), y.evaluate(t=t), view, size)
+        gaps = np.hypot(np.diff(px), np.diff(py))
+        split = ~(gaps <= 0.5) & np.isfinite(gaps)
+        if not split.any():
+            break
+        if len(t) + int(split.sum()) > budget:
+            return len(t) + int(split.sum())
+        t = np.sort(np.concatenate([t, 0.5 * (t[:-1][split] + t[1:][split])]))
+    return len(t)
 
 
 def _read_environment(t: "_Table") -> Environment:
     from .environment import BUILTIN_CUBEMAPS, cubemap_source, load_cubemap
 
-    value = t.string("cubemap", None)
+    value = t.read("cubemap")
     source = None
     if value is not None:
         source = cubemap_source(value, t.ctx.path.parent)
@@ -341,7 +405,7 @@ def _read_environment(t: "_Table") -> Environment:
             load_cubemap(source)
         except SceneError as exc:
             raise SceneError(f"{t.ctx.where(t._path('cubemap'))}: {t._path('cubemap')}: {exc}") from None
-    env = Environment(source, t.boolean("background", True))
+    env = Environment(source, t.read("background"))
     t.finish()
     return env
 
@@ -359,96 +423,58 @@ def _read_compare(t: "_Table") -> tuple:
 
 
 def _read_render(t: "_Table") -> RenderSettings:
-    d = RenderSettings()
-    r = RenderSettings(
-        size=t.size("size", d.size),
-        background=t.vec("background", 4, d.background),
-        shading=t.choice("shading", SHADING_MODES, d.shading),
-        cull=t.choice("cull", CULL_MODES, d.cull),
-        perspective_correct=t.boolean("perspective_correct", d.perspective_correct),
-        hidden_surface=t.choice("hidden_surface", ("zbuffer", "bsp"), d.hidden_surface),
-        transparency=t.choice("transparency", ("sorted", "abuffer"), d.transparency),
-    )
+    r = RenderSettings(**t.read_all())
     t.finish()
     return r
 
 
 def _read_camera(t: "_Table") -> Camera:
-    d = Camera()
-    c = Camera(
-        eye=t.vec("eye", 3, d.eye),
-        target=t.vec("target", 3, d.target),
-        up=t.vec("up", 3, d.up),
-        fov_y=t.number("fov_y", d.fov_y, low=0.0, high=180.0, open_interval=True),
-        near=t.number("near", d.near, low=0.0, open_interval=True),
-        far=t.number("far", d.far, low=0.0, open_interval=True),
-        projection=t.choice("projection", PROJECTIONS, d.projection),
-        ortho_height=t.number("ortho_height", d.ortho_height, low=0.0, open_interval=True),
-    )
+    c = Camera(**t.read_all())
     if c.far <= c.near:
         t.fail("far", f"a value greater than near ({c.near})", c.far)
     if _same(c.eye, c.target):
-        t.fail("target", "a point different from eye", c.target)
+        t.fail("target", "a point different from eye", t.data.get("target", list(c.target)))
+    view = tuple(b - a for a, b in zip(c.eye, c.target))
+    if _same(c.up, (0, 0, 0)):
+        t.fail("up", "a non-zero vector", t.data["up"])
+    # sin of the angle between up and the view direction: look-at divides by it
+    cross = (view[1] * c.up[2] - view[2] * c.up[1], view[2] * c.up[0] - view[0] * c.up[2],
+             view[0] * c.up[1] - view[1] * c.up[0])
+    if _norm(cross) <= 1e-6 * _norm(view) * _norm(c.up):
+        t.fail("up", f"a vector not parallel to the view direction target - eye = {_show(list(view))}",
+               t.data.get("up", list(c.up)))
     t.finish()
     return c
 
 
+def _norm(v) -> float:
+    return sum(x * x for x in v) ** 0.5
+
+
 def _read_lighting(t: "_Table") -> Lighting:
-    d = Lighting()
-    lt = Lighting(
-        ambient=t.vec("ambient", 3, d.ambient),
-        attenuation=t.choice("attenuation", ATTENUATION_MODES, d.attenuation),
-        attenuation_coefficients=t.vec("attenuation_coefficients", 3, d.attenuation_coefficients),
-        specular=t.choice("specular", SPECULAR_MODELS, d.specular),
-    )
+    lt = Lighting(**t.read_all())
     t.finish()
     return lt
 
 
 def _read_light(t: "_Table") -> Light:
-    d = Light()
-    kind = t.choice("type", LIGHT_TYPES, d.type)
-    if kind == "point":
-        position = t.vec("position", 3, d.position)
-        direction = d.direction
-        if "direction" in t.data:
-            t.fail("direction", "no direction on a point light (it has a position)", t.data["direction"])
-    else:
-        direction = t.vec("direction", 3, d.direction)
-        position = d.position
-        if "position" in t.data:
-            t.fail("position", "no position on a directional light (it has a direction)", t.data["position"])
-        if _same(direction, (0, 0, 0)):
-            t.fail("direction", "a non-zero vector", direction)
-    light = Light(kind, position, direction, t.vec("color", 3, d.color))
+    kind = t.read("type")
+    t.refuse_inapplicable(kind, f"{kind} light")
+    light = Light(**t.read_all(kind))
+    if kind == "directional" and _same(light.direction, (0, 0, 0)):
+        t.fail("direction", "a non-zero vector", t.data["direction"])
     t.finish()
     return light
 
 
 def _read_material(t: "_Table", shading: str, environment: "Environment") -> Material:
-    d = Material()
-    diffuse = t.vec("diffuse", 3, d.diffuse)
-    m = Material(
-        # k_a defaults to k_d so an unlit side keeps the object's colour
-        ambient=t.vec("ambient", 3, diffuse),
-        diffuse=diffuse,
-        specular=t.vec("specular", 3, d.specular),
-        shininess=t.number("shininess", d.shininess, low=0.0),
-        texture=_texture(t, "texture"),
-        texture_filter=t.choice("texture_filter", TEXTURE_FILTERS, d.texture_filter),
-        texture_wrap=t.choice("texture_wrap", TEXTURE_WRAPS, d.texture_wrap),
-        uv_scale=t.vec("uv_scale", 2, d.uv_scale, scalar_ok=True),
-        specular_map=_texture(t, "specular_map"),
-        bump_map=_texture(t, "bump_map"),
-        bump_scale=t.number("bump_scale", d.bump_scale),
-        opacity=t.number("opacity", d.opacity, low=0.0, high=1.0),
-        reflectivity=t.number("reflectivity", d.reflectivity, low=0.0, high=1.0),
-        environment=t.choice("environment", ("scene",), None),
-        cubemap_size=t.integer("cubemap_size", d.cubemap_size, low=4, high=2048),
-        solid_texture=t.choice("solid_texture", SOLID_TEXTURES, None),
-        solid_scale=t.number("solid_scale", d.solid_scale, low=0.0, open_interval=True),
-        volume=_volume(t),
-    )
+    values = t.read_all(skip=("ambient", "texture", "specular_map", "bump_map", "volume"))
+    # k_a defaults to k_d so an unlit side keeps the object's colour
+    values["ambient"] = t.read("ambient", values["diffuse"])
+    for key in ("texture", "specular_map", "bump_map"):
+        values[key] = _texture(t, key)
+    values["volume"] = _volume(t)
+    m = Material(**values)
     if m.bump_map is not None and shading != "phong":
         t.fail("bump_map", 'shading = "phong" (a bump map perturbs the normal at every fragment)',
                f'shading "{shading}" (object or render shading)')
@@ -465,7 +491,7 @@ def _read_material(t: "_Table", shading: str, environment: "Environment") -> Mat
 def _volume(t: "_Table"):
     from .environment import load_volume
 
-    value = t.string("volume", None)
+    value = t.read("volume")
     if value is None:
         return None
     path = (t.ctx.path.parent / value).resolve()
@@ -484,7 +510,7 @@ def _texture(t: "_Table", key: str):
     """A texture key: a built-in name or an image file beside the scene, read now so errors name it."""
     from .textures import BUILTIN_TEXTURES, IMAGE_SUFFIXES, load_texture, texture_source
 
-    value = t.string(key, None)
+    value = t.read(key)
     if value is None:
         return None
     if value not in BUILTIN_TEXTURES and Path(value).suffix.lower() not in IMAGE_SUFFIXES:
@@ -502,8 +528,7 @@ def _texture(t: "_Table", key: str):
 def _read_object(t: "_Table", render: RenderSettings, environment: "Environment") -> SceneObject:
     from .meshes import PRIMITIVES, validate_params
 
-    d = SceneObject()
-    mesh = t.string("mesh", d.mesh)
+    mesh = t.read("mesh")
     mesh_path = None
     params: tuple = ()
     if mesh in PRIMITIVES:
@@ -519,16 +544,16 @@ def _read_object(t: "_Table", render: RenderSettings, environment: "Environment"
             t.fail("mesh", "an existing mesh file (relative to the scene file)", f"{mesh} (not found at {mesh_path})")
         if "params" in t.data:
             t.fail("params", "no params for a mesh file (params are for built-in primitives)", t.data["params"])
-    scale = t.vec("scale", 3, d.scale, scalar_ok=True)
+    scale = t.read("scale")
     if any(s == 0 for s in scale):
         t.fail("scale", "non-zero scale factors", scale)
-    shading = t.choice("shading", SHADING_MODES, None)
+    shading = t.read("shading")
     obj = SceneObject(
         mesh=mesh,
         params=params,
         mesh_path=mesh_path,
-        translate=t.vec("translate", 3, d.translate),
-        rotate=t.vec("rotate", 3, d.rotate),
+        translate=t.read("translate"),
+        rotate=t.read("rotate"),
         scale=scale,
         shading=shading,
         material=_read_material(t.table("material"), shading or render.shading, environment),
@@ -584,12 +609,17 @@ class _Context:
         return str(self.path)
 
 
+_ROW_DEFAULT = object()
+
+
 class _Table:
     """A TOML table being read: each ``take`` marks a key as known; ``finish`` rejects the rest."""
 
     def __init__(self, ctx: _Context, data, key_path: str):
         self.ctx = ctx
         self.key_path = key_path
+        # the rows of glpipe.keys this table reads: its path without array indices
+        self.section = re.sub(r"\[\d+\]", "", key_path)
         if not isinstance(data, dict):
             raise SceneError(f"{ctx.where(key_path)}: {key_path}: expected a table, got {_type_name(data)} {_show(data)}")
         self.data = data
@@ -614,6 +644,51 @@ class _Table:
             allowed = ", ".join(sorted(self.known)) or "no keys"
             where = self.ctx.where(self._path(key))
             raise SceneError(f"{where}: {self._path(key)}: unknown key (expected one of: {allowed})")
+
+    # --- reading by the key table (glpipe/keys.py) ---
+    def read(self, key, default=_ROW_DEFAULT):
+        """The value of ``key`` checked against its row: type, range, choices; the row's default
+        (or ``default``, when given) if absent."""
+        r = keys.row(self._path(key))
+        d = r.default if default is _ROW_DEFAULT else default
+        kind = r.type
+        if kind == "float":
+            return self.number(key, d, low=r.low, high=r.upper, open_interval=r.open)
+        if kind == "int":
+            return self.integer(key, d, low=r.low, high=r.upper)
+        if kind == "bool":
+            return self.boolean(key, d)
+        if kind == "choice":
+            return self.choice(key, r.choices, d)
+        if kind in ("string", "expression", "file", "texture", "mesh"):
+            return self.string(key, d)
+        if kind in ("vec2", "vec3", "vec4", "window"):
+            n = 4 if kind == "window" else int(kind[3])
+            if d is None:
+                return None if self._take(key) is _MISSING else self.vec(key, n, (), scalar_ok=r.scalar_ok,
+                                                                          low=r.low, high=r.upper)
+            return self.vec(key, n, d, scalar_ok=r.scalar_ok, low=r.low, high=r.upper)
+        if kind == "size":
+            return self.size(key, d, high=r.upper)
+        if kind == "points":
+            return self.vec_array(key, 2, d, low=r.low, high=r.upper, max_count=r.count_limit)
+        raise TypeError(f"{r.path}: a {kind} row is read with table() or array_of_tables()")
+
+    def read_all(self, kind: str | None = None, skip=()) -> dict:
+        """Every value row of this table (tables and arrays of tables left out) that applies to
+        ``kind``, by name: keyword arguments for the table's dataclass."""
+        return {r.name: self.read(r.name) for r in keys.section(self.section)
+                if r.type not in ("table", "tables") and r.name not in skip and r.name != "type"
+                and (kind is None or r.applies_to(kind))} | ({"type": kind} if kind is not None else {})
+
+    def refuse_inapplicable(self, kind: str, noun: str) -> None:
+        """A key this table gives whose row does not apply to ``kind`` (``noun``: "line shape")."""
+        for key in self.data:
+            r = keys.KEYS.get(f"{self.section}.{key}")
+            if r is not None and not r.applies_to(kind):
+                article = "an" if noun[0] in "aeiou" else "a"
+                self.known.add(key)
+                self.fail(key, f"no {key} on {article} {noun} (it applies to: {', '.join(r.applies)})", self.data[key])
 
     # --- typed getters ---
     def number(self, key, default, low=None, high=None, open_interval=False):
@@ -662,26 +737,27 @@ class _Table:
             self.fail(key, "one of " + " | ".join(f'"{c}"' for c in choices), v)
         return v
 
-    def vec(self, key, n, default, scalar_ok=False):
+    def vec(self, key, n, default, scalar_ok=False, low=None, high=None):
         v = self._take(key)
         if v is _MISSING:
             return tuple(default)
         if scalar_ok and isinstance(v, (int, float)) and not isinstance(v, bool):
             v = [v] * n
-        ok = isinstance(v, list) and len(v) == n and all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) and x == x and abs(x) != float("inf") for x in v
-        )
+        ok = isinstance(v, list) and len(v) == n and all(_finite(x) for x in v)
         if not ok:
             self.fail(key, f"an array of {n} finite numbers" + (" (or one number)" if scalar_ok else ""), v)
+        if not _within(v, low, high):
+            self.fail(key, f"an array of {n} numbers in [{low}, {high}]", v)
         return tuple(float(x) for x in v)
 
-    def size(self, key, default):
+    def size(self, key, default, high=None):
         v = self._take(key)
         if v is _MISSING:
             return tuple(default)
         ok = isinstance(v, list) and len(v) == 2 and all(isinstance(x, int) and not isinstance(x, bool) and x > 0 for x in v)
-        if not ok:
-            self.fail(key, "[width, height] as two positive integers", v)
+        if not ok or (high is not None and max(v) > high):
+            limit = f", at most {high} each" if high is not None else ""
+            self.fail(key, f"[width, height] as two positive integers{limit}", v)
         return (int(v[0]), int(v[1]))
 
     def int_array(self, key, default, inner=None):
@@ -699,17 +775,22 @@ class _Table:
             self.fail(key, f"an array of {'integers' if inner is None else f'[{inner} integers]'}", v)
         return v
 
-    def vec_array(self, key, n, default):
-        """An array of length-``n`` number arrays, e.g. vertex positions."""
+    def vec_array(self, key, n, default, low=None, high=None, max_count=None):
+        """An array of length-``n`` arrays of finite numbers, e.g. vertex positions: at most
+        ``max_count`` of them, every number in [low, high]."""
         v = self._take(key)
         if v is _MISSING:
             return default
-        ok = isinstance(v, list) and all(
-            isinstance(r, list) and len(r) == n and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in r)
-            for r in v
-        )
+        if isinstance(v, list) and max_count is not None and len(v) > max_count:
+            self.fail(key, f"at most {max_count} points", f"{len(v)} points (count)")
+        ok = isinstance(v, list) and all(isinstance(r, list) and len(r) == n and all(_finite(x) for x in r) for r in v)
         if not ok:
-            self.fail(key, f"an array of [{n} numbers]", v)
+            bad = next((r for r in v if not (isinstance(r, list) and len(r) == n and all(_finite(x) for x in r))), v) \
+                if isinstance(v, list) else v
+            self.fail(key, f"an array of [{n} finite numbers]", bad)
+        bad = next((r for r in v if not _within(r, low, high)), None)
+        if bad is not None:
+            self.fail(key, f"coordinates in [{low}, {high}]", bad)
         return [[float(x) for x in r] for r in v]
 
     def table(self, key) -> "_Table":
@@ -730,6 +811,14 @@ class _Table:
 
 
 _MISSING = object()
+
+
+def _finite(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and x == x and abs(x) != float("inf")
+
+
+def _within(values, low, high) -> bool:
+    return all((low is None or x >= low) and (high is None or x <= high) for x in values)
 
 
 def _key_lines(text: str) -> dict[str, int]:

@@ -7,8 +7,13 @@ are all zero passes untouched (almost every triangle of a scene); only the rest 
 Planes: all six of GL's view volume, -w <= x, y, z <= w, as the implementation the GPU path
 runs on clips them (measured: a guard band, clipping x and y only far outside the viewport,
 left 44 of 575k pixels different on triangles crossing the border; the view volume itself, 0).
-Vertex attributes of new vertices are interpolated linearly in clip space, with the same float32
-formula as Mesa's clipper: ``t = d_out / (d_out - d_in)``, ``v = out + t (in - out)``.
+Vertex attributes of new vertices are interpolated linearly in clip space, in float32:
+``t = d_out / (d_out - d_in)``, ``v = out + t (in - out)``. Noperspective (affine) attributes
+must come out linear in window space (spec 13.7.1): the clipper carries each new vertex's
+clip-space barycentrics b of the original triangle, and the attribute there is the original
+values weighted by its window-space barycentrics ``b_i w_i / w_P`` — exact for any edge, vertical
+on screen or reaching behind the eye, and for any sequence of planes. A clipped view then equals
+the matching crop of a wider view that needs no clipping.
 """
 from __future__ import annotations
 
@@ -90,6 +95,15 @@ def clip_polygon(clip: np.ndarray, varyings: np.ndarray, planes_mask: int, persp
 
     Returns the clipped polygon, or None when less than a triangle is left.
     """
+    if not perspective:
+        # the clip-space barycentrics are linear in clip space: clip them, then weight in window space
+        result = clip_polygon(clip, np.eye(len(clip), dtype=np.float32), planes_mask, True)
+        if result is None:
+            return None
+        new_clip, barycentrics = result
+        with np.errstate(divide="ignore", invalid="ignore"):
+            window_weights = barycentrics.astype(np.float64) * clip[:, 3].astype(np.float64) / new_clip[:, 3:4].astype(np.float64)
+        return new_clip, (window_weights @ varyings.astype(np.float64)).astype(np.float32)
     vertices = np.concatenate([clip.astype(np.float32), varyings.astype(np.float32)], axis=1)
     for k, plane in enumerate(PLANES):
         if not planes_mask & (1 << k):
@@ -105,22 +119,8 @@ def clip_polygon(clip: np.ndarray, varyings: np.ndarray, planes_mask: int, persp
                 inside, outside = (prev, cur) if d[prev] >= 0 else (cur, prev)
                 t = np.float32(d[outside] / (d[outside] - d[inside]))
                 new = vertices[outside] + t * (vertices[inside] - vertices[outside])
-                if not perspective:
-                    # noperspective varyings: the parameter of the new point along the edge on
-                    # screen (x, else y, after the divide), as Mesa's clipper takes it
-                    t_screen = _screen_parameter(vertices[outside, :4], vertices[inside, :4], new[:4], t)
-                    new[4:] = vertices[outside, 4:] + t_screen * (vertices[inside, 4:] - vertices[outside, 4:])
                 out.append(new)
         if len(out) < 3:
             return None
         vertices = np.array(out, dtype=np.float32)
     return vertices[:, :4], vertices[:, 4:]
-
-
-def _screen_parameter(outside: np.ndarray, inside: np.ndarray, new: np.ndarray, t: np.float32) -> np.float32:
-    """Where ``new`` lies between ``outside`` and ``inside`` after the perspective divide."""
-    a, b, p = (v[:2] / v[3] for v in (outside, inside, new))
-    for k in range(2):
-        if a[k] != b[k]:
-            return np.float32((p[k] - a[k]) / (b[k] - a[k]))
-    return t
