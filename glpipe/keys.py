@@ -86,6 +86,8 @@ class Key:
     scalar_ok vectors: one number stands for all components
     required  a table the key applies to must give it
     default_doc  the README's default when ``default`` alone does not say it
+    uniform   material keys: the GLSL uniform the plan hands the value to the mesh program as
+              (float32); the CPU twin reads it by that name
     """
 
     path: str
@@ -102,6 +104,7 @@ class Key:
     scalar_ok: bool = False
     required: bool = False
     default_doc: str | None = None
+    uniform: str = ""
 
     @property
     def section(self) -> str:
@@ -202,22 +205,24 @@ ROWS: tuple[Key, ...] = tuple([
         ("ambient", "vec3", (0.8, 0.8, 0.8), "k_a, scaled by the texture", dict(default_doc="the diffuse colour")),
         ("diffuse", "vec3", (0.8, 0.8, 0.8), "k_d, scaled by the texture"),
         ("specular", "vec3", (0.5, 0.5, 0.5), "k_s, scaled by the specular map"),
-        ("shininess", "float", 32.0, "n, the specular exponent", dict(low=0.0)),
+        ("shininess", "float", 32.0, "n, the specular exponent", dict(uniform="u_shininess", low=0.0)),
+        ("emission", "vec3", (0.0, 0.0, 0.0), "light the surface gives off itself, added to the lit colour",
+         dict(uniform="u_emission", low=0.0)),
         ("texture", "texture", None, "an image (PNG, JPEG, ...) relative to the scene file, or a built-in: "
                                      "checker, uv_grid"),
         ("texture_filter", "choice", "mipmap", "nearest, linear, or mipmap (trilinear)",
          dict(choices=TEXTURE_FILTERS)),
         ("texture_wrap", "choice", "repeat", "texture coordinates outside [0, 1]", dict(choices=TEXTURE_WRAPS)),
         ("uv_scale", "vec2", (1.0, 1.0), "texture coordinates multiplied by this; beyond 1 they repeat, wrap or clamp",
-         dict(scalar_ok=True)),
+         dict(uniform="u_uv_scale", scalar_ok=True)),
         ("specular_map", "texture", None, "an image whose colour scales k_s"),
         ("bump_map", "texture", None, "heights in the red channel: normals perturbed per fragment",
          dict(needs=_PHONG)),
-        ("bump_scale", "float", 1.0, "how far the bump map tilts the normal"),
+        ("bump_scale", "float", 1.0, "how far the bump map tilts the normal", dict(uniform="u_bump_scale")),
         ("opacity", "float", 1.0, "below 1: transparent (the texture's alpha multiplies it)",
-         dict(low=0.0, high=1.0)),
+         dict(uniform="u_opacity", low=0.0, high=1.0)),
         ("reflectivity", "float", 0.0, "share of the environment seen along R = reflect(-V, N)",
-         dict(low=0.0, high=1.0, needs=_PHONG + ' and `[environment] cubemap` or `environment = "scene"`')),
+         dict(uniform="u_reflectivity", low=0.0, high=1.0, needs=_PHONG + ' and `[environment] cubemap` or `environment = "scene"`')),
         ("environment", "choice", None, "scene: a dynamic cube map, six 90-degree views from the object's centre",
          dict(choices=ENVIRONMENT_SOURCES, default_doc="[environment] cubemap")),
         ("cubemap_size", "int", 128, "pixels per side of each dynamic cube-map face",
@@ -225,7 +230,7 @@ ROWS: tuple[Key, ...] = tuple([
         ("solid_texture", "choice", None, "a solid (3D) texture evaluated at the object-space position",
          dict(choices=SOLID_TEXTURES)),
         ("solid_scale", "float", 4.0, "object-space position multiplied by this before the solid texture",
-         dict(low=0.0, open=True)),
+         dict(uniform="u_solid_scale", low=0.0, open=True)),
         ("volume", "file", None, "a .npy (D, H, W) or (D, H, W, C) array over the object's bounding box "
                                  "(floats in [0, 1])"),
     ),

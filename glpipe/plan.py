@@ -19,7 +19,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from . import camera, painter
+from . import camera, keys, painter
 from .constants import MAX_LAYERS, SOLID_IDS, TEXTURE_UNITS
 from .environment import face_scenes, load_cubemap, load_volume
 from .lighting import light_arrays, material_terms
@@ -287,6 +287,7 @@ def _sky_draw(scene, environment) -> Draw:
 
 
 SHADING_DEFINES = {"flat": "SHADING_FLAT", "gouraud": "SHADING_GOURAUD", "phong": "SHADING_PHONG"}
+MATERIAL_UNIFORMS = tuple(row for row in keys.section("objects.material") if row.uniform)
 
 
 class _ObjectDraws:
@@ -326,10 +327,9 @@ class _ObjectDraws:
             "u_mvp": mvp, "u_model": model, "u_normal_matrix": normal, "u_eye": self.eye,
             "u_light_vector": lights.vectors, "u_attenuation_coefficients": lights.coefficients,
             "u_ambient_term": terms.ambient, "u_light_diffuse": terms.diffuse, "u_light_specular": terms.specular,
-            "u_shininess": np.float32(m.shininess), "u_uv_scale": np.asarray(m.uv_scale, np.float32),
-            "u_opacity": np.float32(m.opacity), "u_bump_scale": np.float32(m.bump_scale),
-            "u_solid_scale": np.float32(m.solid_scale), "u_reflectivity": np.float32(m.reflectivity),
         }
+        # the material keys whose rows name a uniform (glpipe/keys.py), as float32
+        uniforms.update({row.uniform: np.asarray(getattr(m, row.name), np.float32) for row in MATERIAL_UNIFORMS})
         textures = []
         sampler = material_sampler(m.texture_filter, m.texture_wrap)
         for name in ("texture", "specular_map", "bump_map"):

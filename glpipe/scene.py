@@ -74,34 +74,20 @@ class Light:
     color: tuple[float, float, float] = _d("lights.color")
 
 
-@dataclass(frozen=True)
-class Material:
-    # the loader gives k_a = k_d when ambient is not set
-    ambient: tuple[float, float, float] = _d("objects.material.ambient")
-    diffuse: tuple[float, float, float] = _d("objects.material.diffuse")
-    specular: tuple[float, float, float] = _d("objects.material.specular")
-    shininess: float = _d("objects.material.shininess")
-    # textures: a built-in name ("checker", "uv_grid") or an absolute image path; None = none
-    texture: str | Path | None = _d("objects.material.texture")
-    texture_filter: str = _d("objects.material.texture_filter")
-    texture_wrap: str = _d("objects.material.texture_wrap")
-    uv_scale: tuple[float, float] = _d("objects.material.uv_scale")
-    specular_map: str | Path | None = _d("objects.material.specular_map")
-    bump_map: str | Path | None = _d("objects.material.bump_map")
-    bump_scale: float = _d("objects.material.bump_scale")
-    opacity: float = _d("objects.material.opacity")
-    # environment mapping: the mirror direction's colour mixed in by reflectivity
-    reflectivity: float = _d("objects.material.reflectivity")
-    environment: str | None = _d("objects.material.environment")  # "scene": a dynamic cube map from the object's centre
-    cubemap_size: int = _d("objects.material.cubemap_size")
-    # solid (3D) textures, in object space
-    solid_texture: str | None = _d("objects.material.solid_texture")
-    solid_scale: float = _d("objects.material.solid_scale")
-    volume: Path | None = _d("objects.material.volume")
-
+class _Surface:
     @property
     def transparent(self) -> bool:
         return self.opacity < 1.0
+
+
+# A material has one field per row of keys.section("objects.material"), named and defaulted as
+# the row says: a new material key is a new row, nothing here. Textures are a built-in name or
+# an absolute image path; the loader gives k_a = k_d when ambient is not set.
+Material = dataclasses.make_dataclass(
+    "Material", [(row.name, Any, field(default=row.default)) for row in keys.section("objects.material")],
+    bases=(_Surface,), frozen=True)
+Material.__module__ = __name__
+Material.__doc__ = "[objects.material]: one field per key of glpipe/keys.py's objects.material rows."
 
 
 @dataclass(frozen=True)
@@ -747,7 +733,7 @@ class _Table:
         if not ok:
             self.fail(key, f"an array of {n} finite numbers" + (" (or one number)" if scalar_ok else ""), v)
         if not _within(v, low, high):
-            self.fail(key, f"an array of {n} numbers in [{low}, {high}]", v)
+            self.fail(key, f"an array of {n} numbers {_range_text(low, high)}", v)
         return tuple(float(x) for x in v)
 
     def size(self, key, default, high=None):
@@ -790,7 +776,7 @@ class _Table:
             self.fail(key, f"an array of [{n} finite numbers]", bad)
         bad = next((r for r in v if not _within(r, low, high)), None)
         if bad is not None:
-            self.fail(key, f"coordinates in [{low}, {high}]", bad)
+            self.fail(key, f"coordinates {_range_text(low, high)}", bad)
         return [[float(x) for x in r] for r in v]
 
     def table(self, key) -> "_Table":
@@ -811,6 +797,13 @@ class _Table:
 
 
 _MISSING = object()
+
+
+def _range_text(low, high) -> str:
+    """"in [0, 1]", "each >= 0" or "each <= 1" for the bounds a key's numbers must keep."""
+    if low is not None and high is not None:
+        return f"in [{low:g}, {high:g}]"
+    return f"each >= {low:g}" if low is not None else f"each <= {high:g}"
 
 
 def _finite(x) -> bool:

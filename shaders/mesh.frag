@@ -18,6 +18,7 @@ uniform vec3 u_volume_min;         // the box, in object space
 uniform vec3 u_volume_size;
 uniform samplerCube u_environment; // what a reflective surface mirrors
 uniform float u_reflectivity;
+uniform vec3 u_emission;           // added to the lit colour: the surface's own light
 
 #if PEEL
 // depth peeling (transparency = "abuffer"): each pass keeps, per pixel, the nearest fragment
@@ -76,7 +77,7 @@ void main() {
 #if HAS_SPECULAR_MAP
     specular *= texture(u_specular_map, v_uv).rgb;
 #endif
-    vec3 color = clamp(diffuse * albedo.rgb + specular, 0.0, 1.0);
+    vec3 color = clamp(diffuse * albedo.rgb + specular + u_emission, 0.0, 1.0);
 #if HAS_REFLECTION
     // the environment seen in the mirror direction R = reflect(-V, N), mixed in by reflectivity
     vec3 R = reflect(normalize(v_world_position - u_eye), N);

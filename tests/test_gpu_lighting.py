@@ -225,3 +225,24 @@ shininess = 12.0
         expected = np.clip(lit(P, P, LIGHTS["directional"]), 0, 1) * 255
         # the icosphere is an approximation of the sphere: allow a little more than rounding
         assert np.abs(frame.color[row, col, :3] - expected).max() <= 3.0, (row, col)
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+def test_emission_adds_to_the_lit_colour(gpu, shading):
+    """I = (the equation) + emission, clamped: on both backends, within the 8-bit step."""
+    import dataclasses
+
+    import glpipe
+
+    emission = np.array([0.3, 0.05, 0.6])
+    scene = plane_scene(shading, LIGHTS["directional"])
+    obj = scene.objects[0]
+    glowing = dataclasses.replace(obj, material=dataclasses.replace(obj.material, emission=tuple(emission)))
+    scene = dataclasses.replace(scene, objects=(glowing,))
+    expected = np.clip(expected_image(shading, LIGHTS["directional"], "none", False) / 255 + emission, 0, 1) * 255
+    x, y = pixel_centres(SIZE, SIZE)
+    keep = np.abs((x / SIZE * 2 - 1) + (y / SIZE * 2 - 1)) > 1e-9  # the shared diagonal belongs to either
+    for frame in (gpu.render(scene), glpipe.render(scene, backend="cpu")):
+        error = np.abs(frame.color[..., :3].astype(float) - expected)[keep]
+        assert error.max() <= 1.0, (frame.backend, error.max())
+    assert (expected >= 254.5).any() and (expected < 250).mean() > 0.5  # some values clamp, most do not

@@ -71,6 +71,7 @@ class MeshUniforms:
     volume_size: np.ndarray | None
     environment: object            # a glpipe.environment.CubeMap to reflect
     reflectivity: float
+    uniforms: dict                 # every uniform of the draw by its GLSL name (u_shininess, ...)
 
     @property
     def uses_uv(self) -> bool:
@@ -125,7 +126,7 @@ def mesh_uniforms(program, uniforms: dict, bound: dict) -> MeshUniforms:
         sampler("u_bump_map") if define("HAS_BUMP") else None,
         SOLID_TEXTURES[solid - 1] if solid else None, float(uniforms["u_solid_scale"]),
         None if volume is None else volume[0], uniforms.get("u_volume_min"), uniforms.get("u_volume_size"),
-        None if environment is None else environment[0], float(uniforms["u_reflectivity"]))
+        None if environment is None else environment[0], float(uniforms["u_reflectivity"]), uniforms)
 
 
 @dataclass
@@ -202,7 +203,7 @@ def mesh_fragment_shader(shading: str, smooth: dict, flat: dict, u: MeshUniforms
         albedo = albedo * sample_volume(u.volume, (smooth["v_object_position"] - u.volume_min) / u.volume_size)
     if u.specular_map is not None:
         specular = specular * sample(u.specular_map, smooth["v_uv"], _lod(u.specular_map, uv_derivatives))[:, :3]
-    color = np.clip(diffuse * albedo[:, :3] + specular, F32(0), F32(1))
+    color = np.clip(diffuse * albedo[:, :3] + specular + u.uniforms["u_emission"], F32(0), F32(1))
     if u.environment is not None and u.reflectivity > 0:
         # the environment seen in the mirror direction R = reflect(-V, N), mixed in by reflectivity
         R = reflect(normalize(smooth["v_world_position"] - u.eye), N)
