@@ -93,7 +93,7 @@ def test_shadertoy_time_frame_and_rate_advance(gl, tmp_path):
     o = vec4(iTime / 4.5, float(iFrame) / 255.0, iTimeDelta, iFrameRate / 255.0);
 }
 """)
-    pg = glpipe.Playground(shader, size=(2, 2))
+    pg = glpipe.Playground(shader, size=(2, 2), keep_alpha=True)   # alpha carries iFrameRate here
     images = list(pg.frames(4, fps=5.0, start=1.0))
     for k, image in enumerate(images):
         assert image[0, 0, 0] == unorm8((1.0 + k / 5.0) / 4.5)

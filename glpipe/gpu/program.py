@@ -90,10 +90,7 @@ def preprocess(path, defines: dict | None = None, search_dirs=(), prelude: str =
             out.extend(prelude.splitlines())
 
     def emit(p: Path, stack: tuple[Path, ...], where: str) -> None:
-        try:
-            text = p.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise ShaderError([f"{where}: cannot read shader {display_path(p)}: {exc.strerror or exc}"]) from None
+        text = read_source(p, where)
         src = index_of(p)
         lines = text.splitlines()
         if not stack and not any(_VERSION.match(line) for line in lines):
@@ -131,6 +128,25 @@ def preprocess(path, defines: dict | None = None, search_dirs=(), prelude: str =
     return ShaderSource("\n".join(out) + "\n", tuple(files))
 
 
+def read_source(path, where: str | None = None) -> str:
+    """A GLSL file's text: UTF-8 with or without a byte-order mark (editors on Windows write one).
+
+    Unreadable files and bytes that are not UTF-8 raise ShaderError naming the file and line.
+    """
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ShaderError([f"{where or display_path(path)}: cannot read shader {display_path(path)}: "
+                           f"{exc.strerror or exc}"]) from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise ShaderError([f"{display_path(path)}:{line}: byte 0x{data[exc.start]:02x} is not UTF-8: "
+                           f"expected the shader saved as UTF-8 text"]) from None
+
+
 def include_files(path, search_dirs=()) -> list[Path]:
     """The GLSL file ``path`` and every file it includes, recursively (for watching them)."""
     found: list[Path] = []
@@ -141,8 +157,8 @@ def include_files(path, search_dirs=()) -> list[Path]:
             return
         found.append(p)
         try:
-            lines = p.read_text(encoding="utf-8").splitlines()
-        except OSError:
+            lines = read_source(p, display_path(p)).splitlines()
+        except (OSError, ShaderError):
             return
         for line in lines:
             m = _INCLUDE.match(line)

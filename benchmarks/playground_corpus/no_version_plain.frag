@@ -1,0 +1,11 @@
+// glslViewer style without #version
+#ifdef GL_ES
+precision mediump float;
+#endif
+uniform vec2 u_resolution;
+uniform vec2 u_mouse;
+uniform float u_time;
+void main() {
+    vec2 st = gl_FragCoord.xy / u_resolution;
+    gl_FragColor = vec4(st.x, st.y, fract(u_time), 1.0);
+}
