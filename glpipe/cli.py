@@ -1,12 +1,14 @@
 """``glpipe render | compare | diff | play | info`` — the command line.
 
 Exit codes: 0 success; 1 a comparison found a difference beyond tolerance; 2 bad input or
-environment. Every error is one line on stderr, without a traceback.
+environment; 3 an internal error (a bug in glpipe: one line naming the file that holds the
+traceback, or the traceback itself with --debug). Every error is one line on stderr.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -25,6 +27,7 @@ def _size(text: str) -> tuple[int, int]:
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="glpipe", description="The raster pipeline on OpenGL and in numpy, and the diff.")
+    parser.add_argument("--debug", action="store_true", help="on an internal error, print the traceback to stderr")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     r = sub.add_parser("render", help="render a scene to PNG")
@@ -54,7 +57,8 @@ def _parser() -> argparse.ArgumentParser:
     _tolerance_options(d)
 
     p = sub.add_parser("play", help="render a fragment shader (Shadertoy or plain) to PNG, a sequence, GIF or APNG")
-    p.add_argument("shader", help="fragment shader: Shadertoy's mainImage, or a plain shader with main()")
+    p.add_argument("shader", help="fragment shader (Shadertoy's mainImage, or a plain shader with main()), a Shadertoy "
+                   "project folder (Image.glsl, Buffer A.glsl, Common.glsl, channels.toml) or Shadertoy's JSON export")
     p.add_argument("-o", "--output", required=True,
                    help="OUT.png; with --frames: OUT_%%04d.png (a sequence), OUT.gif or OUT.png (animated)")
     p.add_argument("--size", type=_size, default=(512, 512), help="WxH (default 512x512)")
@@ -64,15 +68,30 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--mouse", default="0,0,0,0", help="iMouse as x,y[,z,w] in pixels")
     p.add_argument("--uniform", action="append", default=[], metavar="NAME=VALUE", help="any other uniform (repeatable)")
     for k in range(4):
-        p.add_argument(f"--channel{k}", metavar="IMAGE|CUBEDIR|A..D", help=f"what iChannel{k} / u_tex{k} samples")
+        p.add_argument(f"--channel{k}", metavar="SOURCE[,filter=F,wrap=W,vflip=B]",
+                       help=f"what iChannel{k} (and u_tex{k}) samples in every pass: IMAGE, CUBEDIR, VOLUME.npy, A..D or keyboard; "
+                       "filter mipmap|linear|nearest, wrap repeat|clamp, vflip true|false")
     for name in "abcd":
         p.add_argument(f"--buffer-{name}", metavar="SHADER", help=f"buffer {name.upper()}, rendered to a float texture first")
+    p.add_argument("--bind", action="append", default=[], metavar="PASS:K=SOURCE",
+                   help="one pass's channel, e.g. A:0=A (buffer A reads itself) or image:1=photo.png (repeatable)")
+    p.add_argument("--common", metavar="FILE", help="Shadertoy's Common code, put before every pass")
+    p.add_argument("--tex", action="append", default=[], metavar="IMAGE",
+                   help="glslViewer's u_tex0, u_tex1, ... in order (repeatable; default: the channels)")
+    p.add_argument("-I", "--include-path", action="append", default=[], metavar="DIR",
+                   help="folder searched for #include after the including file's (repeatable)")
+    p.add_argument("--keep-alpha", action="store_true", help="keep a Shadertoy image's alpha (Shadertoy shows it opaque)")
+    p.add_argument("--date", help="iDate of the first frame, ISO 8601 (default: now); later frames add their iTime")
+    p.add_argument("--key", action="append", default=[], metavar="KEY",
+                   help="a key held down in the keyboard texture: a code, a letter or digit, or space, left, ... (repeatable)")
     p.add_argument("--watch", action="store_true", help="render again whenever the shader or an included file changes")
     p.add_argument("--gl", choices=("auto", "egl", "osmesa"))
 
     i = sub.add_parser("info", help="print the OpenGL context, driver and limits")
     i.add_argument("--gl", choices=("auto", "egl", "osmesa"))
     i.add_argument("--json", action="store_true", help="print JSON instead of lines")
+    for command in sub.choices.values():  # --debug after the command too (SUPPRESS: keeps one given before it)
+        command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     return parser
 
 
@@ -106,15 +125,32 @@ def _tolerance(args, scene=None):
     return tol.replace(**{k: getattr(args, f"tol_{k}") for k in KEYS})
 
 
-def _render(args) -> int:
-    from .render import render
+# a scene file larger than this is not a scene (the largest shipped one is a few KiB)
+MAX_SCENE_BYTES = 16 << 20
+
+
+def _load_scene(name):
+    """load_scene, after refusing a path that is not a regular file or is too large (/dev/zero)."""
+    from .errors import SceneError
+    from .outputs import check_input
     from .scene import load_scene
 
-    scene = load_scene(args.scene)
-    frame = render(scene, backend=args.backend, size=args.size, gl=args.gl)
-    for target in filter(None, (args.output, args.depth_out)):
-        _make_folder(Path(target).parent)
-    frame.save(args.output, args.depth_out)
+    if os.path.lexists(name):
+        check_input(name, "scene file", MAX_SCENE_BYTES, SceneError)
+    return load_scene(name)
+
+
+def _render(args) -> int:
+    from .outputs import Outputs
+    from .render import render
+
+    scene = _load_scene(args.scene)
+    with Outputs() as out:
+        for target in filter(None, (args.output, args.depth_out)):
+            out.folder(Path(target).parent)
+        out.check(args.output, args.depth_out)  # refused before the render, not after it
+        frame = render(scene, backend=args.backend, size=args.size, gl=args.gl)
+        frame.save(args.output, args.depth_out, out)
     return 0
 
 
@@ -145,18 +181,14 @@ def _progress(items: list, desc: str, unit: str):
 
 def _make_folder(folder: Path) -> None:
     """Create an output folder (and its parents); one clear line when that is impossible."""
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise GlpipeError(f"{folder}: cannot create the output folder: {exc.strerror or exc}") from None
+    from .outputs import make_folder
+
+    make_folder(folder)
 
 
-def _write_json(path, data) -> None:
-    from .frame import atomic_write
-
-    _make_folder(Path(path).parent)
+def _write_json(path, data, outputs) -> None:
     text = json.dumps(data, indent=2, allow_nan=False) + "\n"
-    atomic_write(path, lambda handle: handle.write(text.encode("utf-8")))
+    outputs.write_bytes(path, text.encode("utf-8"))
 
 
 def _compare(args) -> int:
@@ -165,66 +197,84 @@ def _compare(args) -> int:
     from concurrent.futures import ThreadPoolExecutor
 
     from .compare import compare
+    from .outputs import Outputs
     from .render import render
-    from .report import thumb_names, write_report
-    from .scene import load_scene
+    from .report import check_composite_size, thumb_names, write_report
 
     if args.output and len(args.scenes) > 1:
         raise GlpipeError(f"-o/--output takes one scene, got {len(args.scenes)}: use --out-dir DIR for several")
-    scenes = [load_scene(name) for name in args.scenes]  # every input checked before any work
-    for folder in filter(None, (args.out_dir, args.report)):
-        _make_folder(Path(folder))
-    rows, results = [], {}
+    scenes = [_load_scene(name) for name in args.scenes]  # every input checked before any work
     stems = _unique_stems(args.scenes)
-
-    def finish(name, stem, cpu, gpu, tolerance, seconds):
-        """Compare one scene's renders, then draw and write its pictures (on the worker thread)."""
-        t0 = time.perf_counter()
-        result = compare(cpu, gpu, tolerance)
-        metrics = result.metrics()
-        metrics["seconds"] = {**seconds, "compare": time.perf_counter() - t0}
-        targets = [args.output] if args.output else []
-        if args.out_dir:
-            targets.append(str(Path(args.out_dir) / f"{stem}.png"))
-        if args.report:
-            targets.append(str(Path(args.report) / f"{stem}.png"))
-        t1 = time.perf_counter()
-        _write_pictures(result, stem, targets, args.report)
-        metrics["seconds"]["pictures"] = time.perf_counter() - t1
-        return name, stem, metrics
-
-    # the comparison and pictures of a scene are made on a second thread while the next scene
-    # renders; at most one scene waits for it, so memory stays bounded
-    with ThreadPoolExecutor(max_workers=1) as worker:
-        pending = []
-        for name, stem, scene in _progress(list(zip(args.scenes, stems, scenes)), "compare", "scene"):
-            if args.size:
-                scene = scene.with_size(args.size)
-            t0 = time.perf_counter()
-            gpu = render(scene, backend="gpu", gl=args.gl)
-            t1 = time.perf_counter()
-            cpu = render(scene, backend="cpu")
-            t2 = time.perf_counter()
-            tolerance = _tolerance(args, scene)
-            if len(pending) >= 2:
-                pending[-2].result()
-            pending.append(worker.submit(finish, name, stem, cpu, gpu, tolerance, {"gpu": t1 - t0, "cpu": t2 - t1}))
-        for job in pending:
-            name, stem, metrics = job.result()  # a failed write raises here
-            results[name] = metrics
+    if args.output or args.out_dir or args.report:
+        for name, scene in zip(args.scenes, scenes):
+            check_composite_size(*(args.size or scene.render.size), name)
+    rows, results = [], {}
+    with Outputs() as out:
+        for folder in filter(None, (args.out_dir, args.report)):
+            out.folder(Path(folder))
+        for folder in {Path(p).parent for p in (args.output, args.json) if p}:
+            out.folder(folder)
+        out.check(args.output, args.json, str(Path(args.report) / "index.html") if args.report else None)
+        for stem in stems:  # every picture's target refused now if it is a folder, a device, ...
+            if args.out_dir:
+                out.check(str(Path(args.out_dir) / f"{stem}.png"))
             if args.report:
-                rows.append({"name": stem, "scene": name, "metrics": metrics, "composite": f"{stem}.png",
-                             "thumbs": thumb_names(stem)})
+                out.check(*(str(Path(args.report) / f) for f in [f"{stem}.png", *thumb_names(stem)]))
+
+        def finish(name, stem, cpu, gpu, tolerance, seconds):
+            """Compare one scene's renders, then draw and write its pictures (on the worker thread)."""
+            t0 = time.perf_counter()
+            result = compare(cpu, gpu, tolerance)
+            metrics = result.metrics()
+            metrics["seconds"] = {**seconds, "compare": time.perf_counter() - t0}
+            targets = [args.output] if args.output else []
+            if args.out_dir:
+                targets.append(str(Path(args.out_dir) / f"{stem}.png"))
+            if args.report:
+                targets.append(str(Path(args.report) / f"{stem}.png"))
+            targets = list({os.path.normpath(os.path.abspath(t)): t for t in targets}.values())  # --out-dir D --report D
+            t1 = time.perf_counter()
+            _write_pictures(result, stem, targets, args.report, out)
+            metrics["seconds"]["pictures"] = time.perf_counter() - t1
+            return name, stem, metrics
+
+        # the comparison and pictures of a scene are made on a second thread while the next scene
+        # renders; at most one scene waits for it, so memory stays bounded. Pictures go to
+        # temporary files, renamed together at the end (all the command's outputs, or none).
+        with ThreadPoolExecutor(max_workers=1) as worker:
+            pending = []
+            for name, stem, scene in _progress(list(zip(args.scenes, stems, scenes)), "compare", "scene"):
+                if args.size:
+                    scene = scene.with_size(args.size)
+                t0 = time.perf_counter()
+                gpu = render(scene, backend="gpu", gl=args.gl)
+                t1 = time.perf_counter()
+                cpu = render(scene, backend="cpu")
+                t2 = time.perf_counter()
+                tolerance = _tolerance(args, scene)
+                if len(pending) >= 2:
+                    pending[-2].result()
+                pending.append(worker.submit(finish, name, stem, cpu, gpu, tolerance, {"gpu": t1 - t0, "cpu": t2 - t1}))
+            for job in pending:
+                name, stem, metrics = job.result()  # a failed write raises here
+                results[name] = metrics
+                if args.report:
+                    rows.append({"name": stem, "scene": name, "metrics": metrics, "composite": f"{stem}.png",
+                                 "thumbs": thumb_names(stem)})
+        passed = all(m["passed"] for m in results.values())
+        if args.json:
+            _write_json(args.json, {"passed": passed, "scenes": results}, out)
+        if args.report:
+            report = Path(args.report)
+            written = {Path(p).name for p in out.written() if Path(p).parent == report}
+            index = write_report(report, rows, out, written)  # the page last: renamed after its images
     _print_table(results)
-    passed = all(m["passed"] for m in results.values())
-    if args.json:
-        _write_json(args.json, {"passed": passed, "scenes": results})
     if args.report:
-        print(f"report: {write_report(args.report, rows)}")
+        print(f"report: {index}")
     return 0 if passed else 1
 
 
-def _write_pictures(result, stem: str, targets: list, report_dir) -> None:
+def _write_pictures(result, stem: str, targets: list, report_dir, outputs) -> None:
     from .frame import write_png
     from .report import composite_image, panels, write_thumbs
 
@@ -232,18 +282,25 @@ def _write_pictures(result, stem: str, targets: list, report_dir) -> None:
     if targets:
         picture = composite_image(result, stem, items)
         for target in targets:
-            _make_folder(Path(target).parent)
-            write_png(target, picture)
+            write_png(target, picture, outputs)
     if report_dir:
-        write_thumbs(report_dir, stem, result, items)
+        write_thumbs(report_dir, stem, result, items, outputs)
 
 
 def _unique_stems(names) -> list[str]:
-    stems, seen = [], {}
+    """A file stem per scene such that no two scenes' files (STEM.png, STEM.a.png, ...) collide,
+    on a case-insensitive file system too."""
+    from .report import thumb_names
+
+    stems, used = [], set()
     for name in names:
-        stem = Path(name).stem
-        seen[stem] = seen.get(stem, 0) + 1
-        stems.append(stem if seen[stem] == 1 else f"{stem}-{seen[stem]}")
+        base = Path(name).stem
+        stem, k = base, 1
+        while any(f.casefold() in used for f in [f"{stem}.png", *thumb_names(stem)]):
+            k += 1
+            stem = f"{base}-{k}"
+        used.update(f.casefold() for f in [f"{stem}.png", *thumb_names(stem)])
+        stems.append(stem)
     return stems
 
 
@@ -263,29 +320,45 @@ def _print_table(results: dict) -> None:
 def _diff(args) -> int:
     from .compare import compare, load_image
     from .frame import write_png
+    from .outputs import Outputs
+    from .report import check_composite_size
+    from .textures import open_image
 
+    sizes = []
+    for name in (args.a, args.b):  # the headers first: a size refused before a pixel is decoded
+        with open_image(name, "image", GlpipeError) as image:
+            sizes.append(image.size)
+    if sizes[0] != sizes[1]:
+        raise GlpipeError(f"{args.b}: is {sizes[1][0]}x{sizes[1][1]}, expected the size of {args.a} "
+                          f"({sizes[0][0]}x{sizes[0][1]})")
+    if args.output:
+        check_composite_size(*sizes[0], args.a)
     a, b = load_image(args.a), load_image(args.b)
     if a.shape != b.shape:
         raise GlpipeError(f"{args.b}: is {b.shape[1]}x{b.shape[0]}, expected the size of {args.a} ({a.shape[1]}x{a.shape[0]})")
-    result = compare(a, b, _tolerance(args), labels=(Path(args.a).name, Path(args.b).name))
-    metrics = result.metrics()
-    if args.output:
-        _make_folder(Path(args.output).parent)
-        write_png(args.output, result.composite(title=f"{Path(args.a).name} vs {Path(args.b).name}"))
-    if args.json:
-        _write_json(args.json, {"a": args.a, "b": args.b, **metrics})
+    with Outputs() as out:
+        for target in filter(None, (args.output, args.json)):
+            out.folder(Path(target).parent)
+        out.check(args.output, args.json)
+        result = compare(a, b, _tolerance(args), labels=(Path(args.a).name, Path(args.b).name))
+        metrics = result.metrics()
+        if args.output:
+            write_png(args.output, result.composite(title=f"{Path(args.a).name} vs {Path(args.b).name}"), out)
+        if args.json:
+            _write_json(args.json, {"a": args.a, "b": args.b, **metrics}, out)
     _print_table({f"{Path(args.a).name} vs {Path(args.b).name}": metrics})
     return 0 if result.passed else 1
 
 
 def _play_once(args) -> None:
+    import datetime
+
     from tqdm import tqdm
 
     from .frame import write_png
-    from .playground import Playground, parse_uniform, write_animation
+    from .playground import Playground, check_rate, parse_uniform, write_animation
 
-    if args.frames < 1 or args.fps <= 0:
-        raise GlpipeError(f"--frames {args.frames} --fps {args.fps}: expected at least one frame and a positive rate")
+    check_rate(args.frames, args.fps)
     try:
         mouse = tuple(float(v) for v in args.mouse.split(","))
         mouse = (mouse + (0.0, 0.0, 0.0, 0.0))[:4] if 2 <= len(mouse) <= 4 else None
@@ -293,9 +366,23 @@ def _play_once(args) -> None:
         mouse = None
     if mouse is None:
         raise GlpipeError(f"--mouse {args.mouse!r}: expected x,y[,z,w]")
+    date = None
+    if args.date:
+        try:
+            date = datetime.datetime.fromisoformat(args.date)
+        except ValueError:
+            raise GlpipeError(f"--date {args.date!r}: expected an ISO 8601 date, e.g. 2024-05-01T12:30:00") from None
+    binds: dict = {}
+    for text in args.bind:
+        pass_name, sep, source = text.partition("=")
+        name, colon, k = pass_name.partition(":")
+        if not (sep and colon and k.strip() in "0123" and len(k.strip()) == 1 and source):
+            raise GlpipeError(f"--bind {text!r}: expected PASS:K=SOURCE with PASS image or A..D and K 0..3, e.g. A:0=A")
+        binds.setdefault(name.strip(), [None] * 4)[int(k)] = source
     buffers = {name.upper(): getattr(args, f"buffer_{name}") for name in "abcd" if getattr(args, f"buffer_{name}")}
     pg = Playground(args.shader, size=args.size, channels=[getattr(args, f"channel{k}") for k in range(4)],
-                    buffers=buffers, gl=args.gl)
+                    buffers=buffers, gl=args.gl, pass_channels=binds, common=args.common, textures=args.tex,
+                    include_paths=args.include_path, keep_alpha=args.keep_alpha, start_date=date, keys=args.key)
     for text in args.uniform:
         name, value = parse_uniform(text)
         pg.uniforms[name] = value
@@ -304,19 +391,27 @@ def _play_once(args) -> None:
     if args.frames == 1 and "%" not in out:
         write_png(out, pg.render(time=args.time, fps=args.fps, mouse=mouse))
         return
-    frames = tqdm(pg.frames(args.frames, args.fps, start=args.time, mouse=mouse), total=args.frames, desc="play",
-                  unit="frame", disable=None, leave=False, file=sys.stderr)
-    if "%" in out:
-        for k, image in enumerate(frames):
-            try:
-                name = out % k
-            except (TypeError, ValueError):
-                raise GlpipeError(f"-o {out!r}: expected one printf field for the frame number, e.g. out_%04d.png") from None
-            write_png(name, image)
-    elif Path(out).suffix.lower() in (".gif", ".png", ".apng"):
-        write_animation(out, list(frames), args.fps)
-    else:
+    animated = "%" not in out
+    if animated and Path(out).suffix.lower() not in (".gif", ".png", ".apng"):
         raise GlpipeError(f"-o {out!r}: expected .png, .gif, .apng or a pattern like out_%04d.png")
+    # an animation is rendered, then encoded: the bar counts both
+    bar = tqdm(total=args.frames * (2 if animated else 1), desc="play", unit="frame", disable=None, leave=False,
+               file=sys.stderr)
+    with bar:
+        images = []
+        for k, image in enumerate(pg.frames(args.frames, args.fps, start=args.time, mouse=mouse)):
+            if animated:
+                images.append(image)
+            else:
+                try:
+                    name = out % k
+                except (TypeError, ValueError):
+                    raise GlpipeError(f"-o {out!r}: expected one printf field for the frame number, e.g. out_%04d.png") from None
+                write_png(name, image)
+            bar.update()
+        if animated:
+            bar.set_description("encode")
+            write_animation(out, images, args.fps, progress=bar.update)
 
 
 def _play(args) -> int:
@@ -330,14 +425,11 @@ def _watch(args) -> int:
     """Render, then render again on every change of the shader files; errors are printed, not fatal."""
     import time
 
-    from .gpu.program import include_files
+    from .playground import watch_files
 
     def watched():
-        paths = [args.shader] + [getattr(args, f"buffer_{n}") for n in "abcd" if getattr(args, f"buffer_{n}")]
-        files = []
-        for p in paths:
-            files += [f for f in include_files(p) if f not in files]
-        return files
+        buffers = [getattr(args, f"buffer_{n}") for n in "abcd" if getattr(args, f"buffer_{n}")]
+        return watch_files(args.shader, buffers, args.common, args.include_path)
 
     def stamp(files):
         out = {}
@@ -371,11 +463,23 @@ COMMANDS = {"render": _render, "compare": _compare, "diff": _diff, "play": _play
 
 
 def main(argv=None) -> int:
+    from .outputs import install_signal_handlers, interrupted
+
     parser = _parser()
-    args = parser.parse_args(argv)
     try:
-        return COMMANDS[args.command](args)
+        args = parser.parse_args(argv)
+    except GlpipeError as exc:  # raised by an option's own type check
+        print(f"glpipe: error: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}", file=sys.stderr)
+        return exc.exit_code
+    except Exception as exc:  # argparse turns only its own errors into exit 2; anything else is a bug
+        return _internal_error(exc, "--debug" in (sys.argv[1:] if argv is None else argv))
+    install_signal_handlers()  # SIGTERM / SIGINT remove the temporary files of writes in flight
+    try:
+        code = COMMANDS[args.command](args)
+        return 130 if interrupted() and args.command != "play" else code
     except GlpipeError as exc:
+        if interrupted():  # a Ctrl-C a library swallowed, then an error it caused: the Ctrl-C is the news
+            return 130
         for line in str(exc).splitlines() or [type(exc).__name__]:
             print(f"glpipe: error: {line}", file=sys.stderr)
         return exc.exit_code
@@ -384,6 +488,35 @@ def main(argv=None) -> int:
     except BrokenPipeError:  # e.g. `glpipe info | head`
         sys.stderr.close()
         return 0
+    except Exception as exc:  # a bug in glpipe: exit 3, never 1 (which means "a comparison failed")
+        return _internal_error(exc, getattr(args, "debug", False))
+
+
+INTERNAL_ERROR = 3
+
+
+def _internal_error(exc: BaseException, debug: bool) -> int:
+    """One line naming the error and the file holding its traceback (or the traceback, --debug)."""
+    import tempfile
+    import traceback
+
+    text = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+    what = f"{type(exc).__name__}: {str(exc).strip().splitlines()[0]}" if str(exc).strip() else type(exc).__name__
+    if len(what) > 200:
+        what = what[:197] + "..."
+    if debug:
+        sys.stderr.write(text)
+        print(f"glpipe: internal error: {what}", file=sys.stderr)
+        return INTERNAL_ERROR
+    try:
+        fd, path = tempfile.mkstemp(prefix="glpipe-crash-", suffix=".txt")
+        with os.fdopen(fd, "w", encoding="utf-8", errors="replace") as handle:
+            handle.write(f"glpipe {' '.join(sys.argv[1:])}\n\n{text}")
+        where = f"details in {path}"
+    except OSError as err:
+        where = f"no details saved: {err.strerror or err}; run with --debug for the traceback"
+    print(f"glpipe: internal error: {what} ({where})", file=sys.stderr)
+    return INTERNAL_ERROR
 
 
 if __name__ == "__main__":

@@ -18,11 +18,6 @@ from .tolerances import DEFAULT, Tolerance
 # FLIP's default viewing condition: 67 pixels per degree (a 0.7 m distance to a 4K 32" monitor)
 FLIP_PPD = 67.0
 
-GREEN_SAME = (0, 90, 0)      # within tolerance, identical
-GREEN_CLOSE = (0, 230, 0)    # within tolerance, not identical
-RED = (255, 0, 0)            # beyond tolerance
-MAGENTA = (255, 0, 255)      # covered in one image only (depth panel)
-
 
 @dataclass
 class Comparison:
@@ -276,12 +271,6 @@ def compare(a, b, tolerance: Tolerance | None = None, labels=("CPU", "GPU")) -> 
 
 def load_image(path) -> np.ndarray:
     """(H, W, 4) uint8 RGBA from an image file; a clear GlpipeError when it is not one."""
-    from PIL import Image, UnidentifiedImageError
+    from .textures import read_image
 
-    try:
-        with Image.open(path) as image:
-            return np.asarray(image.convert("RGBA"))
-    except FileNotFoundError:
-        raise GlpipeError(f"{path}: image not found") from None
-    except (UnidentifiedImageError, OSError, ValueError) as exc:
-        raise GlpipeError(f"{path}: cannot read image: {str(exc).splitlines()[0] if str(exc) else 'not an image'}") from None
+    return read_image(path, "image", GlpipeError)

@@ -8,6 +8,7 @@ seen, top row first, and rendered faces (``camera_for_face``) come out the same 
 from __future__ import annotations
 
 import functools
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -112,14 +113,9 @@ def cubemap_source(value: str, base_dir: Path):
 
 
 def _read_image(path: Path) -> np.ndarray:
-    from PIL import Image, UnidentifiedImageError
+    from .textures import read_image
 
-    try:
-        with Image.open(path) as img:
-            return np.asarray(img.convert("RGBA"))
-    except (UnidentifiedImageError, OSError, ValueError) as exc:
-        reason = str(exc).splitlines()[0] if str(exc) else "not an image"
-        raise SceneError(f"{path}: cannot read cube map face: {reason}") from None
+    return read_image(path, "cube map face", SceneError)
 
 
 @functools.lru_cache(maxsize=16)
@@ -135,7 +131,8 @@ def load_cubemap(source) -> CubeMap:
     if path.is_dir():
         faces = []
         for name in FACE_NAMES:
-            found = sorted(p for p in path.iterdir() if p.stem.lower() == name and p.is_file())
+            # a face that is a FIFO or a device is found too, so that reading it refuses it by name
+            found = sorted(p for p in path.iterdir() if p.stem.lower() == name and not p.is_dir())
             if not found:
                 raise SceneError(f"{path}: cube map face {name} missing: expected images named px, nx, py, ny, pz, nz")
             faces.append(_read_image(found[0]))
@@ -145,9 +142,9 @@ def load_cubemap(source) -> CubeMap:
         if len({f.shape for f in faces}) != 1:
             raise SceneError(f"{path}: cube map faces must all be the same size, got {', '.join(names)}")
         return CubeMap(tuple(np.ascontiguousarray(f) for f in faces), path.name)
-    if not path.is_file():
+    if not path.exists():
         raise SceneError(f"{path}: cube map not found (a folder of six faces, a cross image, or {', '.join(BUILTIN_CUBEMAPS)})")
-    image = _read_image(path)
+    image = _read_image(path)  # refuses a FIFO, a device and the like by name
     h, w = image.shape[:2]
     if w * 3 == h * 4 and w % 4 == 0:
         s = w // 4
@@ -172,16 +169,55 @@ class Volume:
     name: str = ""
 
 
+# the largest volume taken: 512^3 voxels (0.5 GiB as RGBA), and GL's usual 3D texture side
+MAX_VOLUME_VOXELS = 512 ** 3
+MAX_VOLUME_SIDE = 2048
+
+
+def _read_volume_array(path: Path) -> np.ndarray:
+    """The array of a .npy file, its header checked (shape, dtype, size) before the data is read."""
+    from .outputs import open_input
+
+    with open_input(path, "volume", None, SceneError) as handle:
+        try:
+            version = np.lib.format.read_magic(handle)
+            if version == (1, 0):
+                shape, fortran, dtype = np.lib.format.read_array_header_1_0(handle)
+            elif version == (2, 0):
+                shape, fortran, dtype = np.lib.format.read_array_header_2_0(handle)
+            else:
+                raise ValueError(f"unsupported .npy format version {version[0]}.{version[1]}")
+        except (ValueError, EOFError, OSError, SyntaxError, TypeError) as exc:
+            reason = str(exc).strip().splitlines()[0] if str(exc).strip() else "not a .npy file"
+            raise SceneError(f"{path}: cannot read volume: {reason}") from None
+        voxels = 1
+        for side in shape[:3]:
+            voxels *= side
+        if len(shape) not in (3, 4) or (len(shape) == 4 and shape[3] not in (1, 3, 4)) or min(shape[:3], default=0) < 1:
+            raise SceneError(f"{path}: volume must be (D, H, W) or (D, H, W, C) with C = 1, 3 or 4, got shape {tuple(shape)}")
+        if max(shape[:3]) > MAX_VOLUME_SIDE or voxels > MAX_VOLUME_VOXELS:
+            raise SceneError(f"{path}: volume of shape {tuple(shape)} is too large: expected at most {MAX_VOLUME_SIDE} "
+                             f"per side and {MAX_VOLUME_VOXELS} voxels (512^3) in all")
+        if dtype != np.uint8 and dtype.kind != "f":
+            raise SceneError(f"{path}: volume must be uint8 or float in [0, 1], got {dtype}")
+        expected = handle.tell() + voxels * (shape[3] if len(shape) == 4 else 1) * dtype.itemsize
+        if os.fstat(handle.fileno()).st_size < expected:
+            raise SceneError(f"{path}: cannot read volume: the file is shorter than its header's shape {tuple(shape)} needs")
+        handle.seek(0)
+        try:
+            return np.lib.format.read_array(handle, allow_pickle=False)
+        except (ValueError, EOFError, OSError) as exc:
+            raise SceneError(f"{path}: cannot read volume: {str(exc).splitlines()[0]}") from None
+
+
 @functools.lru_cache(maxsize=16)
 def load_volume(path) -> Volume:
-    """A .npy volume: (D, H, W) or (D, H, W, C) with C = 1, 3 or 4; uint8, or floats in [0, 1]."""
+    """A .npy volume: (D, H, W) or (D, H, W, C) with C = 1, 3 or 4; uint8, or floats in [0, 1].
+
+    At most MAX_VOLUME_SIDE per side and MAX_VOLUME_VOXELS in all, checked from the header.
+    """
     path = Path(path)
-    try:
-        array = np.load(path, allow_pickle=False)
-    except FileNotFoundError:
-        raise SceneError(f"{path}: volume not found") from None
-    except (OSError, ValueError) as exc:
-        raise SceneError(f"{path}: cannot read volume: {str(exc).splitlines()[0]}") from None
+    array = _read_volume_array(path)
     if array.ndim == 3:
         array = array[..., None]
     if array.ndim != 4 or array.shape[3] not in (1, 3, 4) or min(array.shape[:3]) < 1:

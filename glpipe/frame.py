@@ -1,14 +1,13 @@
 """The result of a render and the atomic writers for its files."""
 from __future__ import annotations
 
-import os
-import tempfile
+import os  # noqa: F401  (tests reach os.fdopen through this module to simulate a full disk)
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from .errors import GlpipeError
+from .outputs import Outputs, atomic_write  # noqa: F401  (atomic_write: this module's API before outputs.py)
 
 
 @dataclass(frozen=True, eq=False)
@@ -33,38 +32,18 @@ class Frame:
         """(H, W) bool: pixels that some fragment reached (depth below the cleared 1.0)."""
         return self.depth < 1.0
 
-    def save(self, path, depth_path=None) -> None:
-        """Write the colour as PNG (and the depth as .npy), each whole or not at all."""
-        write_png(path, self.color)
+    def save(self, path, depth_path=None, outputs: Outputs | None = None) -> None:
+        """Write the colour as PNG (and the depth as .npy): both whole, or neither.
+
+        ``outputs``: a transaction of the caller's to add both files to (committed by it).
+        """
+        if outputs is None:
+            with Outputs() as own:
+                return self.save(path, depth_path, own)
+        outputs.check(path, depth_path)
+        outputs.write_bytes(path, encode_png(self.color))
         if depth_path is not None:
-            write_npy(depth_path, self.depth)
-
-
-def atomic_write(path, write) -> None:
-    path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        raise GlpipeError(f"{path}: cannot write: folder {directory} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=directory)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            write(handle)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; a written file gets the usual mode
-        os.replace(tmp, path)
-    except BaseException as exc:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        if isinstance(exc, OSError):
-            raise GlpipeError(f"{path}: cannot write: {exc.strerror or exc}") from None
-        raise
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+            outputs.write(depth_path, lambda handle: np.save(handle, self.depth))
 
 
 # PNG colour types by channel count: grey, grey + alpha, RGB, RGBA (PNG spec 11.2.2)
@@ -105,12 +84,19 @@ def encode_png(image: np.ndarray) -> bytes:
             + chunk(b"IEND", b""))
 
 
-def write_png(path, rgba: np.ndarray) -> None:
-    """(H, W, 3|4) uint8 image (or grey) to a PNG file, via a temporary file and a rename."""
+def write_png(path, rgba: np.ndarray, outputs: Outputs | None = None) -> None:
+    """(H, W, 3|4) uint8 image (or grey) to a PNG file, via a temporary file and a rename
+    (at ``outputs``' commit, when given)."""
     data = encode_png(rgba)
-    atomic_write(path, lambda handle: handle.write(data))
+    if outputs is not None:
+        outputs.write_bytes(path, data)
+    else:
+        atomic_write(path, lambda handle: handle.write(data))
 
 
-def write_npy(path, array: np.ndarray) -> None:
-    """An array to a .npy file, via a temporary file and a rename."""
-    atomic_write(path, lambda handle: np.save(handle, array))
+def write_npy(path, array: np.ndarray, outputs: Outputs | None = None) -> None:
+    """An array to a .npy file, via a temporary file and a rename (at ``outputs``' commit)."""
+    if outputs is not None:
+        outputs.write(path, lambda handle: np.save(handle, array))
+    else:
+        atomic_write(path, lambda handle: np.save(handle, array))

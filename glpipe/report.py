@@ -4,13 +4,29 @@ from __future__ import annotations
 import functools
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .compare import GREEN_CLOSE, GREEN_SAME, MAGENTA, RED, Comparison
-from .frame import atomic_write, write_png
+from .errors import GlpipeError
+from .frame import write_png
+from .outputs import Outputs, atomic_write
+
+if TYPE_CHECKING:  # compare.py imports this module lazily (Comparison.composite); no cycle at run time
+    from .compare import Comparison
+
+GREEN_SAME = (0, 90, 0)      # within tolerance, identical
+GREEN_CLOSE = (0, 230, 0)    # within tolerance, not identical
+RED = (255, 0, 0)            # beyond tolerance
+MAGENTA = (255, 0, 255)      # covered in one image only (depth panel)
 
 MIN_PANEL_WIDTH = 224
+# a small image is zoomed up to MIN_PANEL_WIDTH, but never to a panel side beyond this
+# (a 1 x 16384 render would otherwise become 224 x 3.7 million pixels per panel)
+MAX_ZOOMED_SIDE = 4096
+# the most pixels a composite may have: 6 panels of a 4096 x 4096 render fit, a 16384^2 one does
+# not (its composite would take 4.5 GiB)
+MAX_COMPOSITE_PIXELS = 1 << 27
 CAPTION_HEIGHT = 22
 TITLE_HEIGHT = 28
 GAP = 6
@@ -100,17 +116,41 @@ def _font(size: int):
         return ImageFont.load_default()
 
 
+def composite_zoom(width: int, height: int) -> int:
+    """The whole factor a width x height panel is scaled up by in a composite."""
+    if width >= MIN_PANEL_WIDTH:
+        return 1
+    return max(1, min(math.ceil(MIN_PANEL_WIDTH / width), MAX_ZOOMED_SIDE // max(width, height)))
+
+
+def composite_size(width: int, height: int, count: int = 6) -> tuple[int, int]:
+    """(width, height) in pixels of the composite of ``count`` panels of a width x height image."""
+    zoom = composite_zoom(width, height)
+    return count * (width * zoom + GAP) + GAP, TITLE_HEIGHT + CAPTION_HEIGHT + height * zoom + GAP
+
+
+def check_composite_size(width: int, height: int, what, count: int = 6) -> None:
+    """GlpipeError naming ``what`` when its composite would be over MAX_COMPOSITE_PIXELS."""
+    cw, ch = composite_size(width, height, count)
+    if cw * ch > MAX_COMPOSITE_PIXELS:
+        raise GlpipeError(f"{what}: a composite of a {width}x{height} image would be {cw}x{ch} pixels "
+                          f"({cw * ch * 3 / 2**30:.1f} GiB), over the limit of {MAX_COMPOSITE_PIXELS} pixels: "
+                          "expected a smaller --size, or only --json")
+
+
 def composite_image(result: Comparison, title: str | None = None, items: list | None = None) -> np.ndarray:
     """All panels side by side, scaled up by a whole factor when small, captioned, under a title.
 
     The canvas is a numpy array; only the two text strips (title, captions) are drawn by Pillow.
-    ``items``: the comparison's ``panels``, when the caller has them already.
+    ``items``: the comparison's ``panels``, when the caller has them already. Raises GlpipeError
+    when the canvas would be over MAX_COMPOSITE_PIXELS.
     """
     from PIL import Image, ImageDraw
 
-    items = items or panels(result)
     width, height = result.size
-    zoom = max(1, math.ceil(MIN_PANEL_WIDTH / width)) if width < MIN_PANEL_WIDTH else 1
+    check_composite_size(width, height, title or "composite", 6)
+    items = items or panels(result)
+    zoom = composite_zoom(width, height)
     pw, ph = width * zoom, height * zoom
     canvas = filled(TITLE_HEIGHT + CAPTION_HEIGHT + ph + GAP, len(items) * (pw + GAP) + GAP, BACKGROUND)
     strip = Image.new("RGB", (canvas.shape[1], TITLE_HEIGHT + CAPTION_HEIGHT), BACKGROUND)
@@ -148,13 +188,28 @@ def _cell(value) -> str:
     return str(value)
 
 
-def write_report(folder, rows: list[dict]) -> Path:
+def link(name: str) -> str:
+    """An href/src attribute value for a file written beside the page: relative and
+    percent-encoded, so no scene name can become a scheme (``javascript:``), a query or a path."""
+    from urllib.parse import quote
+
+    return "./" + quote(name, safe="")
+
+
+def write_report(folder, rows: list[dict], outputs: Outputs | None = None, written=None) -> Path:
     """A self-contained index.html (images beside it) with a row per scene, worst first.
 
     rows: dicts with "name", "scene", "metrics" (Comparison.metrics()), "composite" (file name in
     ``folder``), "thumbs" (list of file names) and "seconds" (dict of timings).
+    written: the file names in ``folder`` this command wrote; the page links to those only.
+    outputs: the command's transaction, so the page is committed with its images (or not at all).
     """
     import html
+
+    def a_link(name, text):
+        if written is not None and name not in written:
+            return text
+        return f'<a href="{html.escape(link(name))}">{text}</a>'
 
     folder = Path(folder)
     ordered = sorted(rows, key=lambda r: (r["metrics"]["passed"], -r["metrics"]["pixels_over_tol"],
@@ -167,10 +222,11 @@ def write_report(folder, rows: list[dict]) -> Path:
         m = r["metrics"]
         verdict = '<span class="ok">passed</span>' if m["passed"] else '<span class="bad">FAILED</span>'
         why = "<br>".join(html.escape(f) for f in m["failures"])
-        thumbs = "".join(f'<a href="{html.escape(t)}"><img src="{html.escape(t)}" alt="{html.escape(t)}"></a>' for t in r["thumbs"])
-        cells = "".join(f"<td>{'∞' if k == 'psnr' and m[k] is None else _cell(m[k])}</td>" for k in keys)
+        thumbs = "".join(a_link(t, f'<img src="{html.escape(link(t))}" alt="{html.escape(t)}">') for t in r["thumbs"]
+                         if written is None or t in written)
+        cells = "".join(f"<td>{'∞' if k == 'psnr' and m[k] is None else html.escape(_cell(m[k]))}</td>" for k in keys)
         body.append(
-            f'<tr><td class="name"><a href="{html.escape(r["composite"])}">{html.escape(r["name"])}</a>'
+            f'<tr><td class="name">{a_link(r["composite"], html.escape(r["name"]))}'
             f'<div class="path">{html.escape(str(r["scene"]))}</div><div class="why">{why}</div></td>'
             f"<td>{verdict}</td><td class=\"thumbs\">{thumbs}</td>{cells}</tr>")
     page = f"""<!doctype html>
@@ -199,7 +255,11 @@ td.thumbs img {{ height: 96px; margin-right: 4px; image-rendering: pixelated; bo
 </tbody></table></body></html>
 """
     path = folder / "index.html"
-    atomic_write(path, lambda handle: handle.write(page.encode("utf-8")))
+    data = page.encode("utf-8")
+    if outputs is not None:
+        outputs.write_bytes(path, data)
+    else:
+        atomic_write(path, lambda handle: handle.write(data))
     return path
 
 
@@ -211,10 +271,11 @@ def thumb_names(stem: str) -> list[str]:
     return [f"{stem}.{kind}.png" for kind in THUMBS]
 
 
-def write_thumbs(folder, stem: str, result: Comparison, items: list | None = None) -> list[str]:
+def write_thumbs(folder, stem: str, result: Comparison, items: list | None = None,
+                 outputs: Outputs | None = None) -> list[str]:
     """Write the thumbnails of ``thumb_names`` (full-size panels; the page scales them)."""
     items = items or panels(result)
     names = thumb_names(stem)
     for name, (_, picture) in zip(names, (items[0], items[1], items[3])):
-        write_png(Path(folder) / name, picture)
+        write_png(Path(folder) / name, picture, outputs)
     return names

@@ -7,6 +7,7 @@ sampling (filtering, LOD selection) is left to each.
 """
 from __future__ import annotations
 
+import contextlib
 import functools
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +18,11 @@ from .errors import SceneError
 
 BUILTIN_TEXTURES = ("checker", "uv_grid")
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tga", ".tif", ".tiff", ".webp")
+
+# the largest image side accepted: GL's usual MAX_TEXTURE_SIZE (a GPU may allow less; it says so)
+MAX_IMAGE_SIDE = 16384
+# a 16384^2 image of 16-bit RGBA, uncompressed, plus headers: anything larger is not an image we take
+MAX_IMAGE_BYTES = MAX_IMAGE_SIDE * MAX_IMAGE_SIDE * 8 + (1 << 20)
 
 
 @dataclass(frozen=True, eq=False)
@@ -37,17 +43,21 @@ def mip_chain(base: np.ndarray) -> tuple:
 
     Level k+1 has size max(1, floor(w_k / 2)) x max(1, floor(h_k / 2)) (spec 8.14.4); an odd
     last row or column is dropped, a side of 1 is kept. Each texel is the rounded mean of its
-    2x2 (or 2x1) parents.
+    2x2 (or 2x1) parents. The parents are summed as strided views into a uint16 level a quarter
+    of the size, so a 16384^2 base needs 0.5 GiB more, not a 4 GiB widened copy.
     """
     levels = [np.ascontiguousarray(base, dtype=np.uint8)]
     while max(levels[-1].shape[:2]) > 1:
-        prev = levels[-1].astype(np.uint32)
+        prev = levels[-1]
         h, w = prev.shape[:2]
         nh, nw = max(1, h // 2), max(1, w // 2)
-        rows = prev[: nh * 2].reshape(nh, 2, w, 4) if h > 1 else prev.reshape(1, 1, w, 4)
-        block = rows[:, :, : nw * 2].reshape(rows.shape[0], rows.shape[1], nw, 2, 4) if w > 1 else rows.reshape(rows.shape[0], rows.shape[1], 1, 1, 4)
-        count = block.shape[1] * block.shape[3]
-        levels.append(((block.sum(axis=(1, 3)) + count // 2) // count).astype(np.uint8))
+        rows = [prev[0:2 * nh:2], prev[1:2 * nh:2]] if h > 1 else [prev]
+        parents = [r[:, c:2 * nw:2] for r in rows for c in (0, 1)] if w > 1 else rows
+        total = parents[0].astype(np.uint16)
+        for more in parents[1:]:
+            total += more
+        count = len(parents)
+        levels.append(((total + count // 2) // count).astype(np.uint8))
     return tuple(levels)
 
 
@@ -91,17 +101,69 @@ def load_texture(source) -> Texture:
     if isinstance(source, str) and source in BUILTIN_IMAGES:
         return Texture(mip_chain(BUILTIN_IMAGES[source]()), source)  # drawn bottom row first already
     path = Path(source)
-    from PIL import Image, UnidentifiedImageError
-
-    try:
-        with Image.open(path) as img:
-            rgba = np.asarray(img.convert("RGBA"))
-    except FileNotFoundError:
-        raise SceneError(f"{path}: texture file not found") from None
-    except (UnidentifiedImageError, OSError, ValueError) as exc:
-        reason = str(exc).splitlines()[0] if str(exc) else "not an image"
-        raise SceneError(f"{path}: cannot read texture: {reason}") from None
-    if rgba.size == 0:
-        raise SceneError(f"{path}: cannot read texture: the image is empty")
+    rgba = read_image(path, "texture", SceneError)
     # images are stored top row first; texture row 0 is t = 0, the bottom
     return Texture(mip_chain(np.ascontiguousarray(rgba[::-1])), path.name)
+
+
+@contextlib.contextmanager
+def open_image(path, what: str = "image", error=SceneError):
+    """A checked, not yet decoded Pillow image of a file (``with open_image(...) as img``).
+
+    The file must be a regular file (``outputs.open_input``); each side at most MAX_IMAGE_SIDE,
+    checked from the header before any pixel is decoded. Pillow's "decompression bomb" limit
+    (89 megapixels) is raised to MAX_IMAGE_SIDE^2, which a GPU takes as one texture.
+    """
+    import warnings
+
+    from PIL import Image
+
+    from .outputs import open_input
+
+    with open_input(path, what, MAX_IMAGE_BYTES, error) as handle:
+        if Image.MAX_IMAGE_PIXELS is not None and Image.MAX_IMAGE_PIXELS < MAX_IMAGE_SIDE ** 2:
+            Image.MAX_IMAGE_PIXELS = MAX_IMAGE_SIDE ** 2
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", Image.DecompressionBombWarning)  # the sides are checked below
+                img = Image.open(handle)
+        except Image.DecompressionBombError:
+            raise error(f"{path}: {what} has more pixels than {MAX_IMAGE_SIDE}x{MAX_IMAGE_SIDE}, "
+                        "the largest image taken (the GL texture limit)") from None
+        except Exception as exc:  # any decoder failure on a user's file is a bad file, not a glpipe bug
+            raise error(f"{path}: cannot read {what}: {_first_line(exc, 'not an image')}") from None
+        with img:
+            w, h = img.size
+            if w > MAX_IMAGE_SIDE or h > MAX_IMAGE_SIDE:
+                raise error(f"{path}: {what} is {w}x{h}, expected at most {MAX_IMAGE_SIDE} pixels per side "
+                            "(the GL texture limit)")
+            if w == 0 or h == 0:
+                raise error(f"{path}: cannot read {what}: the image is empty")
+            yield img
+
+
+def read_image(path, what: str = "image", error=SceneError) -> np.ndarray:
+    """(H, W, 4) uint8 RGBA of an image file, top row first; ``error`` (one line) when it is not
+    one (see ``open_image`` for the checks).
+
+    16-bit and 32-bit grey are scaled to 8 bits (65535 -> 255, mid-grey stays mid-grey), not
+    clipped as Pillow's conversion does.
+    """
+    with open_image(path, what, error) as img:
+        try:
+            if img.mode.startswith("I"):  # "I;16", "I;16B", ... and "I": 16-bit grey as Pillow reads it
+                grey = np.asarray(img)
+                grey = grey.astype(np.uint32) if grey.dtype.kind == "u" else np.clip(grey, 0, 65535).astype(np.uint32)
+                grey = ((grey * 2 + 257) // 514).astype(np.uint8)  # round(v / 257), v <= 65535
+                rgba = np.empty(grey.shape[:2] + (4,), dtype=np.uint8)
+                rgba[..., :3] = grey[..., None]
+                rgba[..., 3] = 255
+                return rgba
+            return np.asarray(img.convert("RGBA"))
+        except Exception as exc:  # truncated or corrupt pixel data
+            raise error(f"{path}: cannot read {what}: {_first_line(exc, 'broken image data')}") from None
+
+
+def _first_line(exc: BaseException, default: str) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else default

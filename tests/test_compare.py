@@ -311,3 +311,34 @@ def test_progress_bar_on_a_terminal_only():
     assert b"compare" in seen and b"scene" in seen and b"2/2" in seen
     piped = run_cli("compare", *scenes, "--size", "32x32")
     assert piped.returncode == 0 and piped.stderr == ""
+
+
+def test_compare_and_report_do_not_import_each_other_at_load():
+    """report.py owns the panel colours; compare.py reaches report only inside composite()."""
+    import ast
+
+    from conftest import ROOT
+
+    for module, other in (("compare", "report"), ("report", "compare")):
+        tree = ast.parse((ROOT / "glpipe" / f"{module}.py").read_text())
+        top = [node for node in tree.body if isinstance(node, ast.ImportFrom)]
+        assert not any(node.module == other for node in top), f"{module}.py imports {other} at load"
+    from glpipe import report
+
+    assert report.RED == (255, 0, 0) and report.GREEN_SAME != report.GREEN_CLOSE
+
+
+def test_picture_names_never_collide():
+    """Stems are unique across every file a scene's pictures use (SCENE.png, SCENE.a.png, ...),
+    ignoring case, so no scene's picture overwrites another's."""
+    from glpipe.cli import _unique_stems
+
+    assert _unique_stems(["x.a.toml", "x.toml", "X.toml", "d/x.toml", "y.toml"]) == ["x.a", "x-2", "X-3", "x-4", "y"]
+
+
+def test_out_dir_and_report_may_share_a_folder(tmp_path):
+    result = run_cli("compare", SCENES / "phong_sphere.toml", "--out-dir", tmp_path / "d", "--report", tmp_path / "d",
+                     "--size", "16x16")
+    assert result.returncode == 0, result.stderr
+    assert sorted(p.name for p in (tmp_path / "d").iterdir()) == [
+        "index.html", "phong_sphere.a.png", "phong_sphere.b.png", "phong_sphere.mask.png", "phong_sphere.png"]

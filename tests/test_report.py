@@ -1,9 +1,11 @@
 """The HTML report of many scenes, opened in a real headless Chromium."""
 from __future__ import annotations
 
+import html
 import re
 import shutil
 import subprocess
+from urllib.parse import unquote
 
 import numpy as np
 import pytest
@@ -35,10 +37,14 @@ def report(tmp_path_factory):
 
 def test_report_files_and_order(report):
     page = (report / "index.html").read_text()
-    names = re.findall(r'<td class="name"><a href="([^"]+)\.png">', page)
+    names = re.findall(r'<td class="name"><a href="\./([^"]+)\.png">', page)
     assert names[0] == "strict_torus" and sorted(names) == ["phong_sphere", "strict_torus", "trefoil"]
-    for src in re.findall(r'src="([^"]+)"', page):
-        assert (report / src).is_file(), src
+    links = re.findall(r'(?:src|href)="([^"]+)"', page)
+    assert len(links) == 3 * 7  # per scene: the composite, three thumbnails each linked and shown
+    for link in links:
+        assert link.startswith("./") and "/" not in link[2:], link
+        assert (report / unquote(link)).is_file(), link
+    assert sorted(p.name for p in report.iterdir()) == sorted([unquote(link[2:]) for link in set(links)] + ["index.html"])
     assert "http" not in page.replace("http-equiv", "")  # self-contained: nothing fetched from elsewhere
     assert "3 scenes, 2 passed, 1 failed" in page
 
@@ -77,3 +83,31 @@ def test_magma_lut_is_flips_own_colour_map():
     assert np.abs(ours - theirs).max() <= 1
     assert lut[0].max() < 20 and lut[255].astype(int).sum() > 600  # near black at 0, pale yellow at 1
     assert lut[128, 0] > lut[128, 1]  # magma's middle is red-purple
+
+
+def test_report_links_are_relative_and_percent_encoded(tmp_path):
+    """A scene named like a URL scheme stays a relative link to the file written, all text escaped."""
+    from glpipe.report import link, write_report
+
+    rows = [{"name": "javascript:alert(1)", "scene": "<b>javascript:alert(1).toml</b>",
+             "metrics": {"passed": False, "pixels_over_tol": 3, "flip_mean": 0.5, "failures": ["a <script> & more"],
+                         "max_abs": 9, "mean_abs": 0.1, "rmse": 0.2, "psnr": None, "coverage_mismatch": 0,
+                         "depth_max_abs": 0.0},
+             "composite": "javascript:alert(1).png", "thumbs": ["javascript:alert(1).a.png", "gone.png"]}]
+    page = write_report(tmp_path, rows, written={"javascript:alert(1).png", "javascript:alert(1).a.png"}).read_text()
+    links = re.findall(r'(?:src|href)="([^"]+)"', page)
+    assert links and all(link.startswith("./") and ":" not in link and "(" not in link for link in links), links
+    assert "./javascript%3Aalert%281%29.png" in links and "./javascript%3Aalert%281%29.a.png" in links
+    assert not any("gone" in link for link in links)  # not written by the command: not linked
+    assert "<script>" not in page and "<b>" not in page and html.escape("a <script> & more") in page
+    assert link("../up") == "./..%2Fup" and link("a b?#.png") == "./a%20b%3F%23.png"
+
+
+def test_report_of_a_scene_named_like_a_script(tmp_path):
+    scene = tmp_path / "javascript:alert(1).toml"
+    scene.write_text((SCENES / "phong_sphere.toml").read_text())
+    result = run_cli("compare", scene, "--report", tmp_path / "out", "--size", "16x16")
+    assert result.returncode == 0, result.stderr
+    page = (tmp_path / "out" / "index.html").read_text()
+    for link in re.findall(r'(?:src|href)="([^"]+)"', page):
+        assert link.startswith("./javascript%3Aalert%281%29") and (tmp_path / "out" / unquote(link)).is_file()
