@@ -23,6 +23,7 @@ from .keys import (  # noqa: F401
     ATTENUATION_MODES, CLIP_ALGORITHMS, CULL_MODES, FILL_RULES, LIGHT_TYPES, LINE_ALGORITHMS,
     PROJECTIONS, SHADING_MODES, SHAPE_TYPES, SOLID_TEXTURES, SPECULAR_MODELS, TEXTURE_FILTERS, TEXTURE_WRAPS)
 
+MAX_SCENE_BYTES = 16 << 20
 MESH_FILE_SUFFIXES = (".obj", ".ply", ".stl", ".gltf", ".glb", ".off")
 
 # every default below is the key's row in glpipe/keys.py: one place for each
@@ -205,13 +206,16 @@ def resolve_scene_path(name) -> Path:
 
 def load_scene(path) -> Scene:
     """Read a scene file; raises :class:`SceneError` on anything unreadable or unknown."""
+    from .outputs import read_input
+
     path = resolve_scene_path(path)
+    # a regular file of at most 16 MiB: /dev/zero or a FIFO would read forever
+    data = read_input(path, "scene file", MAX_SCENE_BYTES, SceneError)
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SceneError(f"{path}: scene file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SceneError(f"{path}: cannot read scene file: {exc}") from None
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise SceneError(f"{path}:{line}: byte 0x{data[exc.start]:02x} is not UTF-8: expected the scene saved as UTF-8 text") from None
     return parse_scene(text, path)
 
 

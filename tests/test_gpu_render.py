@@ -244,6 +244,7 @@ def test_osmesa_context_renders_the_same_pixels(gpu, tmp_path):
     assert result.returncode == 0, result.stderr
     info = json.loads(run_cli("info", "--json", env={"GLPIPE_GL": "osmesa"}).stdout)
     assert info["context"] == "osmesa" and info["version"]
+    assert info["subpixel_bits"] == gpu.context.ctx.info["GL_SUBPIXEL_BITS"] >= 4
     egl = gpu.render(glpipe.load_scene(SCENES / "phong_sphere.toml").with_size((48, 48)))
     assert np.array_equal(np.asarray(Image.open(out)), egl.color)
 

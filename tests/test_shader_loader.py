@@ -85,3 +85,17 @@ def test_shipped_shaders_include_lighting():
     src = preprocess(shader_dir() / "mesh.frag", {"SHADING_PHONG": 1})
     assert [p.name for p in src.files] == ["mesh.frag", "lighting.glsl", "solid.glsl", "mesh_varyings.glsl"]
     assert "void illuminate(vec3 P, vec3 N, out vec3 diffuse, out vec3 specular)" in src.text
+
+
+def test_directives_inside_block_comments_are_text(gl, tmp_path):
+    """A #version or #include inside /* ... */ is comment text: not the version, not an include."""
+    shader = tmp_path / "commented.frag"
+    shader.write_text('/* an old header:\n#version 120\n#include "missing.glsl"\n*/\n#version 330 core\n'
+                      'out vec4 c; /* trailing */ // and\nvoid main() { c = vec4(1.0); }\n')
+    source = preprocess(shader)
+    lines = source.text.splitlines()
+    assert lines[:4] == ["/* an old header:", "", "", "*/"]
+    assert lines[4] == "#version 330 core" and lines[5] == "#line 6 0"
+    vertex = tmp_path / "v.vert"
+    vertex.write_text("#version 330 core\nvoid main() { gl_Position = vec4(0.0); }\n")
+    assert build_program(gl.ctx, vertex, shader) is not None  # the driver takes it as GLSL 330

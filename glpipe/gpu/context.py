@@ -91,6 +91,8 @@ class GLContext:
             "max_renderbuffer_size": info.get("GL_MAX_RENDERBUFFER_SIZE"),
             "max_viewport_dims": list(info.get("GL_MAX_VIEWPORT_DIMS", ())),
             "max_samples": info.get("GL_MAX_SAMPLES"),
+            # sub-pixel precision of window coordinates: how near an edge coverage may go either way
+            "subpixel_bits": info.get("GL_SUBPIXEL_BITS"),
         }
 
     @property

@@ -93,7 +93,8 @@ def preprocess(path, defines: dict | None = None, search_dirs=(), prelude: str =
         text = read_source(p, where)
         src = index_of(p)
         lines = text.splitlines()
-        if not stack and not any(_VERSION.match(line) for line in lines):
+        commented = _comment_starts(lines)
+        if not stack and not any(_VERSION.match(line) and not c for line, c in zip(lines, commented)):
             if default_version is None:
                 raise ShaderError([f"{display_path(p)}:1: the main shader file must start with #version"])
             header(default_version)
@@ -101,6 +102,12 @@ def preprocess(path, defines: dict | None = None, search_dirs=(), prelude: str =
         elif stack:
             out.append(f"#line 1 {src}")
         for number, line in enumerate(lines, 1):
+            if commented[number - 1]:
+                # a directive inside /* ... */ is comment text; blanked when it is the whole line,
+                # as moderngl looks for #include lines itself
+                directive = (_VERSION.match(line) or _INCLUDE.match(line)) and "*/" not in line
+                out.append("" if directive else line)
+                continue
             if _VERSION.match(line):
                 if stack:
                     raise ShaderError([f"{display_path(p)}:{number}: #version is only allowed in the main file"])
@@ -128,17 +135,43 @@ def preprocess(path, defines: dict | None = None, search_dirs=(), prelude: str =
     return ShaderSource("\n".join(out) + "\n", tuple(files))
 
 
+MAX_SHADER_BYTES = 4 << 20
+
+
+def _comment_starts(lines) -> list[bool]:
+    """For each line, whether it begins inside a /* ... */ comment."""
+    inside, out = False, []
+    for line in lines:
+        out.append(inside)
+        i = 0
+        while i < len(line):
+            if inside:
+                end = line.find("*/", i)
+                if end < 0:
+                    break
+                inside, i = False, end + 2
+            else:
+                block, rest = line.find("/*", i), line.find("//", i)
+                if block < 0 or 0 <= rest < block:
+                    break
+                inside, i = True, block + 2
+    return out
+
+
 def read_source(path, where: str | None = None) -> str:
     """A GLSL file's text: UTF-8 with or without a byte-order mark (editors on Windows write one).
 
     Unreadable files and bytes that are not UTF-8 raise ShaderError naming the file and line.
     """
+    from ..errors import GlpipeError
+    from ..outputs import read_input
+
     path = Path(path)
     try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise ShaderError([f"{where or display_path(path)}: cannot read shader {display_path(path)}: "
-                           f"{exc.strerror or exc}"]) from None
+        # a regular file of at most 4 MiB: /dev/zero or a FIFO would read forever
+        data = read_input(path, "shader", MAX_SHADER_BYTES)
+    except GlpipeError as exc:
+        raise ShaderError([f"{where}: {exc}" if where else str(exc)]) from None
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
