@@ -47,6 +47,12 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--report", help="folder for an HTML report (index.html, images beside it)")
     c.add_argument("--size", type=_size, help="WxH, overrides every scene's render.size")
     c.add_argument("--gl", choices=("auto", "egl", "osmesa"))
+    c.add_argument("--mode", choices=("spec", "tolerance"),
+                   help="spec (the default): accept exactly what the OpenGL spec permits, pixel by pixel; "
+                        "tolerance (the default when a --tol-* option is given): the scenes' [compare] thresholds")
+    c.add_argument("--expect", metavar="FILE",
+                   help="expected failures: a scene name a line, '#' and the reason after it; exit 0 when "
+                        "exactly those fail (a listed scene that passes is an unexpected pass)")
     _tolerance_options(c)
 
     d = sub.add_parser("diff", help="compare two images with the same metrics and panels")
@@ -203,7 +209,12 @@ def _compare(args) -> int:
 
     if args.output and len(args.scenes) > 1:
         raise GlpipeError(f"-o/--output takes one scene, got {len(args.scenes)}: use --out-dir DIR for several")
+    from .tolerances import KEYS
+
+    if args.mode is None:
+        args.mode = "tolerance" if any(getattr(args, f"tol_{k}") is not None for k in KEYS) else "spec"
     scenes = [_load_scene(name) for name in args.scenes]  # every input checked before any work
+    expected = _read_expectations(args.expect) if args.expect else None
     stems = _unique_stems(args.scenes)
     if args.output or args.out_dir or args.report:
         for name, scene in zip(args.scenes, scenes):
@@ -221,10 +232,10 @@ def _compare(args) -> int:
             if args.report:
                 out.check(*(str(Path(args.report) / f) for f in [f"{stem}.png", *thumb_names(stem)]))
 
-        def finish(name, stem, cpu, gpu, tolerance, seconds):
+        def finish(name, stem, cpu, gpu, tolerance, seconds, spec):
             """Compare one scene's renders, then draw and write its pictures (on the worker thread)."""
             t0 = time.perf_counter()
-            result = compare(cpu, gpu, tolerance)
+            result = compare(cpu, gpu, tolerance, spec=spec)
             metrics = result.metrics()
             metrics["seconds"] = {**seconds, "compare": time.perf_counter() - t0}
             targets = [args.output] if args.output else []
@@ -249,12 +260,17 @@ def _compare(args) -> int:
                 t0 = time.perf_counter()
                 gpu = render(scene, backend="gpu", gl=args.gl)
                 t1 = time.perf_counter()
-                cpu = render(scene, backend="cpu")
+                spec = None
+                if args.mode == "spec":
+                    cpu, spec = _reference_with_evidence(scene, args.gl)
+                else:
+                    cpu = render(scene, backend="cpu")
                 t2 = time.perf_counter()
                 tolerance = _tolerance(args, scene)
                 if len(pending) >= 2:
                     pending[-2].result()
-                pending.append(worker.submit(finish, name, stem, cpu, gpu, tolerance, {"gpu": t1 - t0, "cpu": t2 - t1}))
+                pending.append(worker.submit(finish, name, stem, cpu, gpu, tolerance,
+                                             {"gpu": t1 - t0, "cpu": t2 - t1}, spec))
             for job in pending:
                 name, stem, metrics = job.result()  # a failed write raises here
                 results[name] = metrics
@@ -262,8 +278,11 @@ def _compare(args) -> int:
                     rows.append({"name": stem, "scene": name, "metrics": metrics, "composite": f"{stem}.png",
                                  "thumbs": thumb_names(stem)})
         passed = all(m["passed"] for m in results.values())
+        summary = {"passed": passed, "mode": args.mode, "scenes": results}
+        if expected is not None:
+            passed = _apply_expectations(results, stems, expected, summary)
         if args.json:
-            _write_json(args.json, {"passed": passed, "scenes": results}, out)
+            _write_json(args.json, summary, out)
         if args.report:
             report = Path(args.report)
             written = {Path(p).name for p in out.written() if Path(p).parent == report}
@@ -272,6 +291,69 @@ def _compare(args) -> int:
     if args.report:
         print(f"report: {index}")
     return 0 if passed else 1
+
+
+def _reference_with_evidence(scene, gl):
+    """The CPU render of ``scene`` with what spec mode needs: (Frame, (Evidence, subpixel bits))."""
+    from .cpu.pipeline import execute
+    from .gpu.renderer import get_renderer
+    from .plan import plan
+    from .spec import Evidence
+
+    evidence = Evidence(tuple(scene.size))
+    frame = execute(plan(scene), evidence)
+    bits = int(get_renderer(gl).context.ctx.info.get("GL_SUBPIXEL_BITS") or 4)
+    return frame, (evidence, bits)
+
+
+def _read_expectations(path) -> dict:
+    """scene name -> reason, from a baseline file: a name a line, '#' and the reason after it."""
+    from .errors import SceneError
+    from .outputs import read_input
+
+    data = read_input(path, "expected failures file", 1 << 20, SceneError)
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise SceneError(f"{path}: expected UTF-8 text (a scene name a line, '#' and the reason)") from None
+    out = {}
+    for number, line in enumerate(text.splitlines(), 1):
+        name, _, reason = line.partition("#")
+        name = name.strip()
+        if not name:
+            continue
+        if any(c.isspace() for c in name):
+            raise SceneError(f"{path}:{number}: expected one scene name before '#', got {name!r}")
+        out[name[:-5] if name.endswith(".toml") else name] = reason.strip()
+    return out
+
+
+def _expected_entry(name: str, expected: dict):
+    """The baseline entry naming scene ``name``: its stem, or a path it ends with (validation/sky)."""
+    path = Path(name).with_suffix("").as_posix()
+    for entry in expected:
+        if entry == Path(name).stem if "/" not in entry else path == entry or path.endswith("/" + entry):
+            return entry
+    return None
+
+
+def _apply_expectations(results: dict, stems: list, expected: dict, summary: dict) -> bool:
+    """Mark expected failures; True when exactly the listed scenes (of those run) failed."""
+    unexpected_failures, unexpected_passes = [], []
+    for stem, (name, metrics) in zip(stems, results.items()):
+        entry = _expected_entry(name, expected)
+        listed = entry is not None
+        metrics["expected_failure"] = listed
+        if listed:
+            metrics["expected_reason"] = expected[entry]
+            if metrics["passed"]:
+                unexpected_passes.append(name)
+        elif not metrics["passed"]:
+            unexpected_failures.append(name)
+    summary["unexpected_failures"], summary["unexpected_passes"] = unexpected_failures, unexpected_passes
+    for name in unexpected_passes:
+        print(f"glpipe: unexpected pass: {name} is listed as an expected failure", file=sys.stderr)
+    return not unexpected_failures and not unexpected_passes
 
 
 def _write_pictures(result, stem: str, targets: list, report_dir, outputs) -> None:
@@ -311,7 +393,8 @@ def _print_table(results: dict) -> None:
         psnr = "inf" if m["psnr"] is None else f"{m['psnr']:.1f}"
         dz = "-" if m["depth_max_abs"] is None else f"{m['depth_max_abs']:.1e}"
         cover = "-" if m["coverage_mismatch"] is None else m["coverage_mismatch"]
-        print(f"{Path(name).stem[:28]:<28} {'ok' if m['passed'] else 'FAILED':<7} {m['max_abs']:>4} {m['pixels_over_tol']:>6} "
+        verdict = "ok" if m["passed"] else ("expected" if m.get("expected_failure") else "FAILED")
+        print(f"{Path(name).stem[:28]:<28} {verdict:<7} {m['max_abs']:>4} {m['pixels_over_tol']:>6} "
               f"{cover:>5} {dz:>8} {m['flip_mean']:>7.2g} {psnr:>6}")
         for failure in m["failures"]:
             print(f"    {failure}")

@@ -44,6 +44,7 @@ class Comparison:
     size: tuple[int, int]
     images: dict = field(repr=False, default_factory=dict)
     labels: tuple[str, str] = ("A", "B")
+    spec: object = None             # a glpipe.spec.Verdict in spec mode: it decides ``passed``
 
     METRIC_KEYS = ("max_abs", "mean_abs", "rmse", "psnr", "pixels_over_tol", "allowed_pixels", "coverage_mismatch",
                    "depth_max_abs", "flip_mean", "passed")
@@ -52,6 +53,9 @@ class Comparison:
         """The JSON-ready metrics (DESIGN.md's names) plus the reasons of a failure."""
         out = {k: getattr(self, k) for k in self.METRIC_KEYS}
         out.update(failures=list(self.failures), size=list(self.size), tolerance=self.tolerance.__dict__.copy())
+        out["mode"] = "spec" if self.spec is not None else "tolerance"
+        if self.spec is not None:
+            out["spec"] = self.spec.metrics()
         return out
 
     def composite(self, title: str | None = None) -> np.ndarray:
@@ -206,12 +210,13 @@ def flip_error(a_rgb: np.ndarray, b_rgb: np.ndarray, ppd: float = FLIP_PPD, diff
     return float(error.mean()), error
 
 
-def compare(a, b, tolerance: Tolerance | None = None, labels=("CPU", "GPU")) -> Comparison:
+def compare(a, b, tolerance: Tolerance | None = None, labels=("CPU", "GPU"), spec=None) -> Comparison:
     """Compare ``a`` (reference) with ``b``: Frames (colour and depth) or plain uint8 images.
 
     Renders that are compared agree almost everywhere, so the work is done at the pixels that
     differ (found with one 32-bit comparison per pixel); every metric counts the equal pixels
-    as exact zeros.
+    as exact zeros. ``spec``: (glpipe.spec.Evidence of ``a``'s render, ``b``'s GL_SUBPIXEL_BITS)
+    for the spec mode's verdict, which then decides ``passed`` instead of ``tolerance``.
     """
     tol = tolerance or DEFAULT
     ca, cb = np.ascontiguousarray(_rgba(a)), np.ascontiguousarray(_rgba(b))
@@ -260,13 +265,19 @@ def compare(a, b, tolerance: Tolerance | None = None, labels=("CPU", "GPU")) -> 
     if tol.flip_mean is not None and flip_mean > tol.flip_mean:
         failures.append(f"mean FLIP {flip_mean:.4g} (at most {tol.flip_mean:g} allowed)")
 
+    verdict = None
+    if spec is not None:
+        from .spec import verdict as spec_verdict
+
+        verdict = spec_verdict(a, b, *spec)
+        failures = verdict.failures()
     images = {"a": ca, "b": cb, "differs": where, "raw": raw, "error": error, "over": over, "flip": flip_map,
-              "depth_diff": depth_diff, "only_one": only_one}
+              "depth_diff": depth_diff, "only_one": only_one, "spec_stage": None if verdict is None else verdict.stage}
     return Comparison(
         max_abs=int(raw.max()) if len(where) else 0, mean_abs=float(counts @ steps) / (4 * n), rmse=rmse, psnr=psnr,
         pixels_over_tol=pixels_over, allowed_pixels=allowed, coverage_mismatch=coverage_mismatch,
         depth_max_abs=depth_max, flip_mean=flip_mean, passed=not failures, failures=failures, tolerance=tol,
-        size=(width, height), images=images, labels=tuple(labels))
+        size=(width, height), images=images, labels=tuple(labels), spec=verdict)
 
 
 def load_image(path) -> np.ndarray:

@@ -103,7 +103,23 @@ def panels(result: Comparison) -> list[tuple[str, np.ndarray]]:
         picture = np.repeat(grey[..., None], 3, axis=2)
         picture[im["only_one"]] = MAGENTA
         out.append((f"|dz|, white = {result.depth_max_abs:.2g}", picture))
+    stage = im.get("spec_stage")
+    if stage is not None:
+        out.append(("spec: " + (", ".join(f"{n} {name}" for name, n in result.spec.failing.items() if n) or "passes"),
+                    spec_picture(im["a"][..., :3], stage)))
     return out
+
+
+# the spec panel's colour of each stage whose bound a pixel breaks (glpipe.spec.STAGES order)
+STAGE_COLORS = ((255, 60, 200), (60, 140, 255), (255, 40, 40), (255, 160, 0), (0, 230, 230), (180, 255, 60))
+
+
+def spec_picture(reference: np.ndarray, stage: np.ndarray) -> np.ndarray:
+    """(H, W, 3) uint8: the reference dimmed, and each failing pixel in its stage's colour."""
+    picture = (reference // 4).astype(np.uint8)
+    for k, color in enumerate(STAGE_COLORS):
+        picture[stage == k + 1] = color
+    return picture
 
 
 @functools.lru_cache(maxsize=4)
@@ -123,13 +139,13 @@ def composite_zoom(width: int, height: int) -> int:
     return max(1, min(math.ceil(MIN_PANEL_WIDTH / width), MAX_ZOOMED_SIDE // max(width, height)))
 
 
-def composite_size(width: int, height: int, count: int = 6) -> tuple[int, int]:
+def composite_size(width: int, height: int, count: int = 7) -> tuple[int, int]:
     """(width, height) in pixels of the composite of ``count`` panels of a width x height image."""
     zoom = composite_zoom(width, height)
     return count * (width * zoom + GAP) + GAP, TITLE_HEIGHT + CAPTION_HEIGHT + height * zoom + GAP
 
 
-def check_composite_size(width: int, height: int, what, count: int = 6) -> None:
+def check_composite_size(width: int, height: int, what, count: int = 7) -> None:
     """GlpipeError naming ``what`` when its composite would be over MAX_COMPOSITE_PIXELS."""
     cw, ch = composite_size(width, height, count)
     if cw * ch > MAX_COMPOSITE_PIXELS:
@@ -148,7 +164,7 @@ def composite_image(result: Comparison, title: str | None = None, items: list | 
     from PIL import Image, ImageDraw
 
     width, height = result.size
-    check_composite_size(width, height, title or "composite", 6)
+    check_composite_size(width, height, title or "composite", 7)
     items = items or panels(result)
     zoom = composite_zoom(width, height)
     pw, ph = width * zoom, height * zoom

@@ -209,7 +209,7 @@ def test_compare_cli_exit_1_when_a_scene_fails(tmp_path):
 def test_compare_scene_tolerance_table(tmp_path):
     text = (SCENES / "eight_lights.toml").read_text() + "\n[compare]\ndepth = 0.0\n"
     (tmp_path / "strict.toml").write_text(text)
-    assert run_cli("compare", tmp_path / "strict.toml", "--size", "96x72").returncode == 1
+    assert run_cli("compare", tmp_path / "strict.toml", "--size", "96x72", "--mode", "tolerance").returncode == 1
     # the command line wins over the scene
     assert run_cli("compare", tmp_path / "strict.toml", "--size", "96x72", "--tol-depth", "1e-5").returncode == 0
 

@@ -30,7 +30,7 @@ def report(tmp_path_factory):
     strict = folder / "strict_torus.toml"
     strict.write_text((SCENES / "blinn_torus.toml").read_text() + "\n[compare]\ndepth = 0.0\n")
     result = run_cli("compare", SCENES / "phong_sphere.toml", strict, SCENES / "trefoil.toml",
-                     "--report", folder / "out", "--size", "96x96")
+                     "--report", folder / "out", "--size", "96x96", "--mode", "tolerance")
     assert result.returncode == 1  # the strict scene fails
     return folder / "out"
 

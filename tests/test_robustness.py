@@ -540,8 +540,8 @@ def test_compare_composite_of_a_1x16384_scene_is_small(tmp_path):
     at a 4096-pixel side."""
     from glpipe.report import composite_size
 
-    assert composite_size(1, 16384) == (6 * 7 + 6, 16384 + 56)
-    assert composite_size(8, 8) == (6 * (224 + 6) + 6, 224 + 56)
+    assert composite_size(1, 16384, 6) == (6 * 7 + 6, 16384 + 56)
+    assert composite_size(8, 8, 6) == (6 * (224 + 6) + 6, 224 + 56)
     result = run_cli("compare", SPHERE, "--size", "1x16384", "-o", tmp_path / "c.png")
     assert result.returncode == 0, result.stderr
-    assert Image.open(tmp_path / "c.png").size in (composite_size(1, 16384, 5), composite_size(1, 16384, 6))
+    assert Image.open(tmp_path / "c.png").size in [composite_size(1, 16384, k) for k in (5, 6, 7)]

@@ -23,6 +23,7 @@ from ..environment import CubeMap
 from ..frame import Frame
 from ..plan import FRAME, PassInput, RenderedCube, plan
 from . import assembly, clipping, interpolation, raster, workers
+from ..spec import CURVE, LINE, MESH, POLYGON, SKY
 from .fragment_ops import PainterBuffer, VisibilityBuffer, blend, depth_test_no_write, resolve_abuffer
 from .programs import MeshUniforms, mesh_fragment_shader, mesh_uniforms, mesh_vertex_shader, sky_fragment_shader
 from .shapes import draw_shape
@@ -40,6 +41,7 @@ class DrawRecord:
     layout: dict                        # varying name -> slice of the packed columns
     flat: dict                          # name -> (m, c) flat varyings (provoking vertex)
     first_primitive: int                # this draw's triangles are primitives first .. first + m - 1
+    clipped: np.ndarray = None          # (m', 3, 3) window coordinates of every clipped triangle, culled ones too
 
 
 def pack(varyings: dict, n: int):
@@ -84,7 +86,7 @@ def draw(state: GLState, item, uniforms: MeshUniforms, first_primitive: int, dep
     interpolants = interpolation.setup(tris.window, smooth[tris.index], clip[tris.index, :, 3],
                                        state.raster.perspective_correct)
     record = DrawRecord(shading, uniforms, tris, interpolants, layout,
-                        {name: flat[tris.index, s] for name, s in flat_layout.items()}, first_primitive)
+                        {name: flat[tris.index, s] for name, s in flat_layout.items()}, first_primitive, window)
     width = size[0]
     # 6. rasterization (14.6) -> 7. depth interpolation (14.6.3) -> 8. depth test (17.3.4)
     depth_plane = raster.planes(tris.window, tris.window[..., 2:3])
@@ -94,14 +96,15 @@ def draw(state: GLState, item, uniforms: MeshUniforms, first_primitive: int, dep
     return record
 
 
-def shade(rec: DrawRecord, tri: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+def shade(rec: DrawRecord, tri: np.ndarray, x: np.ndarray, y: np.ndarray, lod=None) -> np.ndarray:
     """The fragment shader (spec 15) at pixels (x, y) of triangles ``tri``: (k, 4) float32 RGBA.
+    ``lod``: another level of detail (see programs.mesh_fragment_shader).
 
     Fragments are independent, so they are shaded in chunks on all cores (workers.py)."""
-    return workers.map_chunks(lambda rows: shade_fragments(rec, tri[rows], x[rows], y[rows]), len(tri))
+    return workers.map_chunks(lambda rows: shade_fragments(rec, tri[rows], x[rows], y[rows], lod), len(tri))
 
 
-def shade_fragments(rec: DrawRecord, tri: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+def shade_fragments(rec: DrawRecord, tri: np.ndarray, x: np.ndarray, y: np.ndarray, lod=None) -> np.ndarray:
     """One thread's share of :func:`shade`."""
     values = rec.smooth.at(tri, x, y)
     smooth = {name: values[:, s] for name, s in rec.layout.items()}
@@ -109,10 +112,10 @@ def shade_fragments(rec: DrawRecord, tri: np.ndarray, x: np.ndarray, y: np.ndarr
     derivatives = None
     if "v_uv" in rec.layout:
         derivatives = rec.smooth.quad_derivatives(tri, x, y, rec.layout["v_uv"])
-    return mesh_fragment_shader(rec.shading, smooth, flat, rec.uniforms, derivatives)
+    return mesh_fragment_shader(rec.shading, smooth, flat, rec.uniforms, derivatives, lod)
 
 
-def resolve(vis, records: list[DrawRecord], framebuffer: Framebuffer) -> None:
+def resolve(vis, records: list[DrawRecord], framebuffer: Framebuffer, witness=None) -> None:
     """Shade the fragment each pixel kept and write colour (and depth, when the test writes it)."""
     pixels, primitives, depth = vis.winners()
     width = vis.size[0]
@@ -125,6 +128,99 @@ def resolve(vis, records: list[DrawRecord], framebuffer: Framebuffer) -> None:
             continue
         px, py = pixels[mine] % width, pixels[mine] // width
         color[pixels[mine]] = float_to_unorm8(shade(rec, primitives[mine] - rec.first_primitive, px, py))
+        if witness is not None:
+            witness.shaded(rec, pixels[mine], primitives[mine] - rec.first_primitive)
+
+
+class Witness:
+    """Fills a glpipe.spec.Evidence while the FRAME target is drawn: what each pixel came from,
+    the edges of every surface, the lines, and how to shade a pixel's fragment again."""
+
+    def __init__(self, evidence):
+        self.evidence = evidence
+        n = len(evidence.kind)
+        self.records: list[DrawRecord] = []
+        self.owner = np.full(n, -1, np.int64)
+        self.owner_tri = np.zeros(n, np.int64)
+        self.edge_records: list = []  # per entry of evidence.edges: (record or None, its edge count)
+        evidence.reshade = self.reshade
+        evidence.surfaces = self.surfaces
+
+    def drew(self, record: DrawRecord) -> None:
+        w = record.clipped[..., :2]
+        self.evidence.edges.append(np.stack([w, np.roll(w, -1, axis=1)], axis=2).reshape(-1, 2, 2))
+        self.edge_records.append((record, 3 * len(w)))
+
+    def surfaces(self, pixels: np.ndarray, edges: np.ndarray):
+        """((q, 4) uint8, (q,) depth, (q,) bool): at each pixel, the fragment of the triangle that
+        edge ``edges[k]`` belongs to (False where it has none: culled, or a polygon's edge)."""
+        colours = np.zeros((len(pixels), 4), np.uint8)
+        depths = np.ones(len(pixels))
+        valid = np.zeros(len(pixels), bool)
+        width = self.evidence.size[0]
+        start = 0
+        for record, count in self.edge_records:
+            mine = np.flatnonzero((edges >= start) & (edges < start + count))
+            base, start = start, start + count
+            if record is None or not len(mine):
+                continue
+            clipped = (edges[mine] - base) // 3
+            tris = record.triangles
+            local = np.searchsorted(tris.index, clipped)
+            drawn = (local < len(tris)) & (tris.index[np.minimum(local, len(tris) - 1)] == clipped)
+            mine, local = mine[drawn], local[drawn]
+            if not len(mine):
+                continue
+            x, y = pixels[mine] % width, pixels[mine] // width
+            colours[mine] = float_to_unorm8(shade(record, local, x, y))
+            plane = raster.planes(tris.window[local], tris.window[local][..., 2:3])
+            depths[mine] = fixed_to_depth(depth_to_fixed(raster.evaluate_planes(plane, np.arange(len(local)), x, y)[:, 0]))
+            valid[mine] = True
+        return colours, depths, valid
+
+    def shaded(self, record: DrawRecord, pixels: np.ndarray, tri: np.ndarray) -> None:
+        e = self.evidence
+        if not self.records or self.records[-1] is not record:
+            self.records.append(record)
+        self.owner[pixels], self.owner_tri[pixels] = len(self.records) - 1, tri
+        e.kind[pixels], e.layers[pixels] = MESH, 0
+        u = record.uniforms
+        e.textured[pixels] = _mipmapped(record)
+        e.lookups[pixels] = any(s is not None for s in (u.texture, u.specular_map, u.bump_map, u.volume)) or (
+            u.environment is not None and u.reflectivity > 0)
+
+    def blended(self, pixels: np.ndarray, textured: bool) -> None:
+        e = self.evidence
+        np.add.at(e.layers, pixels, 1)
+        e.kind[pixels] = np.where(e.kind[pixels] == 0, MESH, e.kind[pixels])
+        e.textured[pixels] |= textured
+
+    def covered_by_shape(self, item, mask: np.ndarray, before: np.ndarray) -> None:
+        e = self.evidence
+        kind = {"line": LINE, "polyline": LINE, "explicit": LINE, "parametric": LINE, "polygon": POLYGON}
+        pixels = np.flatnonzero(mask.reshape(-1))
+        e.behind[pixels] = before[pixels]
+        e.kind[pixels], e.layers[pixels], e.textured[pixels] = kind.get(item.shape.type, CURVE), 0, False
+        self.owner[pixels] = -1
+        if item.geometry.mode in ("lines", "line_strip"):
+            v = item.geometry.attributes["a_pixel"].astype(np.float64)
+            segments = v.reshape(-1, 2, 2) if item.geometry.mode == "lines" else np.stack([v[:-1], v[1:]], axis=1)
+            e.lines.append((segments, float_to_unorm8(np.asarray(item.shape.color, np.float32)).astype(np.int64)))
+        elif item.shape.type == "polygon":
+            p = np.asarray(item.shape.points, dtype=np.float64)
+            e.edges.append(np.stack([p, np.roll(p, -1, axis=0)], axis=1))
+            self.edge_records.append((None, len(p)))
+
+    def reshade(self, pixels: np.ndarray, lod) -> np.ndarray:
+        """(k, 4) uint8: the winning fragments of ``pixels`` shaded again with ``lod``."""
+        out = np.zeros((len(pixels), 4), np.uint8)
+        width = self.evidence.size[0]
+        owner = self.owner[pixels]
+        for k in np.unique(owner[owner >= 0]):
+            mine = owner == k
+            p = pixels[mine]
+            out[mine] = float_to_unorm8(shade(self.records[k], self.owner_tri[p], p % width, p // width, lod))
+        return out
 
 
 # --- executing a plan ------------------------------------------------------------------------
@@ -133,15 +229,17 @@ def render_scene(scene) -> Frame:
     return execute(plan(scene))
 
 
-def execute(the_plan) -> Frame:
-    """Run every pass of ``the_plan``; the Frame holds its FRAME target."""
+def execute(the_plan, evidence=None) -> Frame:
+    """Run every pass of ``the_plan``; the Frame holds its FRAME target. ``evidence``: a
+    glpipe.spec.Evidence of the plan's size, filled while FRAME is drawn (for compare --mode spec)."""
+    witness = Witness(evidence) if evidence is not None else None
     targets: dict[str, Framebuffer] = {}
     rendered: dict = {}  # offscreen target name -> its colour (H, W, 4) uint8, GL rows
     for k, p in enumerate(the_plan.passes):
         if p.clear_color is not None or p.clear_depth is not None or p.target not in targets:
             targets[p.target] = Framebuffer.cleared(tuple(p.size), p.clear_color or (0.0, 0.0, 0.0, 0.0),
                                                     1.0 if p.clear_depth is None else p.clear_depth)
-        run_pass(p, targets[p.target], rendered)
+        run_pass(p, targets[p.target], rendered, witness if p.target == FRAME else None)
         last_of_target = k + 1 == len(the_plan.passes) or the_plan.passes[k + 1].target != p.target
         if last_of_target and p.target != FRAME:
             rendered[p.target] = targets.pop(p.target).color
@@ -150,11 +248,11 @@ def execute(the_plan) -> Frame:
     return Frame(framebuffer.color[::-1], fixed_to_depth(framebuffer.depth)[::-1], "cpu")
 
 
-def run_pass(p, framebuffer: Framebuffer, rendered: dict) -> None:
-    """The pass's draws in order, into ``framebuffer``."""
+def run_pass(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | None = None) -> None:
+    """The pass's draws in order, into ``framebuffer``; ``witness`` records what each pixel shows."""
     size = tuple(p.size)
     if p.peel is not None:
-        peel(p, framebuffer, rendered)
+        peel(p, framebuffer, rendered, witness)
         return
     batch = None  # (visibility buffer, records) of the deferred draws not yet resolved
     first = 0
@@ -163,7 +261,7 @@ def run_pass(p, framebuffer: Framebuffer, rendered: dict) -> None:
         deferred = kind == "mesh.frag" and not item.state.blend.enabled and (
             not item.state.depth.test or item.state.depth.write)
         if batch is not None and (not deferred or type(batch[0]) is not _buffer_kind(item)):
-            resolve(batch[0], batch[1], framebuffer)
+            resolve(batch[0], batch[1], framebuffer, witness)
             batch, first = None, 0
         if deferred:
             if batch is None:
@@ -176,17 +274,24 @@ def run_pass(p, framebuffer: Framebuffer, rendered: dict) -> None:
                                                                                              depth_fixed, primitive))
             batch[1].append(record)
             first += len(record.triangles)
+            if witness is not None:
+                witness.drew(record)
         elif kind == "mesh.frag":
-            blended_draw(item, framebuffer, rendered)
+            blended_draw(item, framebuffer, rendered, witness)
         elif kind == "sky.frag":
             sky(item, framebuffer, rendered)
+            if witness is not None:
+                witness.evidence.kind[:], witness.evidence.lookups[:] = SKY, True
         elif item.shape is not None:
             # a 2D shape: the seed's algorithm stands for the shape program(s) of the item
-            draw_shape(item.shape, framebuffer.color, size, item.clip)
+            before = framebuffer.color.reshape(-1, 4).copy() if witness is not None else None
+            mask = draw_shape(item.shape, framebuffer.color, size, item.clip)
+            if witness is not None:
+                witness.covered_by_shape(item, mask, before)
         else:
             raise NotImplementedError(f"{item.label}: the reference has no twin of {kind}")
     if batch is not None:
-        resolve(batch[0], batch[1], framebuffer)
+        resolve(batch[0], batch[1], framebuffer, witness)
 
 
 def _buffer_kind(item):
@@ -230,22 +335,35 @@ def fragments_passing(item, framebuffer: Framebuffer, rendered: dict):
     return record, passed
 
 
-def blended_draw(item, framebuffer: Framebuffer, rendered: dict) -> None:
+def _mipmapped(record) -> bool:
+    u = record.uniforms
+    return any(s is not None and s.filter == "mipmap" for s in (u.texture, u.specular_map))
+
+
+def blended_draw(item, framebuffer: Framebuffer, rendered: dict, witness: Witness | None = None) -> None:
     """A blended mesh draw: depth-tested against what is drawn without writing depth, shaded,
     and blended in primitive order."""
     record, passed = fragments_passing(item, framebuffer, rendered)
+    if witness is not None:
+        witness.drew(record)
     for tri, x, y, order, pixel, z in passed:
         blend(framebuffer, pixel, order, shade(record, tri, x, y), item.state.blend)
+        if witness is not None:
+            witness.blended(pixel, _mipmapped(record))
 
 
-def peel(p, framebuffer: Framebuffer, rendered: dict) -> None:
+def peel(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | None = None) -> None:
     """Depth peeling's result by its definition: every fragment of the pass's draws in front of
     the opaque depth, in an A-buffer, resolved nearest first to at most ``p.peel.layers``."""
     pixels, zs, orders, colors = [], [], [], []
     submitted = 0
     for item in p.draws:
         record, passed = fragments_passing(item, framebuffer, rendered)
+        if witness is not None:
+            witness.drew(record)
         for tri, x, y, order, pixel, z in passed:
+            if witness is not None:
+                witness.blended(pixel, _mipmapped(record))
             pixels.append(pixel)
             zs.append(z)
             orders.append(order + submitted)

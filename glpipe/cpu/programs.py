@@ -180,11 +180,14 @@ def bumped(N: np.ndarray, tangent: np.ndarray, uv: np.ndarray, u: MeshUniforms) 
     return normalize(N - F32(u.bump_scale) * (dh_du[:, None] * T + dh_dv[:, None] * B))
 
 
-def mesh_fragment_shader(shading: str, smooth: dict, flat: dict, u: MeshUniforms, uv_derivatives=None) -> np.ndarray:
+def mesh_fragment_shader(shading: str, smooth: dict, flat: dict, u: MeshUniforms, uv_derivatives=None,
+                         lod=None) -> np.ndarray:
     """mesh.frag: (k, 4) float32 colours from the fragments' varyings.
 
     uv_derivatives : ((k, 2), (k, 2)) d(uv)/dx and d(uv)/dy over each fragment's 2x2 quad,
     for the mipmap level of detail.
+    lod : None for the reference's level of detail, or ``lod(texture, dx, dy) -> (k,)`` lambda
+    (the spec mode asks for the ends of the interval the spec permits).
     """
     if shading == "phong":
         N = normalize(smooth["v_world_normal"])
@@ -196,13 +199,13 @@ def mesh_fragment_shader(shading: str, smooth: dict, flat: dict, u: MeshUniforms
         diffuse, specular = source["v_diffuse"], source["v_specular"]
     albedo = np.ones((len(diffuse), 4), dtype=F32)
     if u.texture is not None:
-        albedo = sample(u.texture, smooth["v_uv"], _lod(u.texture, uv_derivatives))
+        albedo = sample(u.texture, smooth["v_uv"], _lod(u.texture, uv_derivatives, lod))
     if u.solid is not None:
         albedo[:, :3] = albedo[:, :3] * solid_color(u.solid, smooth["v_object_position"] * F32(u.solid_scale))
     if u.volume is not None:
         albedo = albedo * sample_volume(u.volume, (smooth["v_object_position"] - u.volume_min) / u.volume_size)
     if u.specular_map is not None:
-        specular = specular * sample(u.specular_map, smooth["v_uv"], _lod(u.specular_map, uv_derivatives))[:, :3]
+        specular = specular * sample(u.specular_map, smooth["v_uv"], _lod(u.specular_map, uv_derivatives, lod))[:, :3]
     color = np.clip(diffuse * albedo[:, :3] + specular + u.uniforms["u_emission"], F32(0), F32(1))
     if u.environment is not None and u.reflectivity > 0:
         # the environment seen in the mirror direction R = reflect(-V, N), mixed in by reflectivity
@@ -222,7 +225,7 @@ def sky_fragment_shader(inverse_view_projection: np.ndarray, size, environment) 
     return np.concatenate([rgb, np.ones((len(rgb), 1), dtype=F32)], axis=1)
 
 
-def _lod(sampler: Sampler, uv_derivatives):
+def _lod(sampler: Sampler, uv_derivatives, choice=None):
     if sampler.filter != "mipmap" or uv_derivatives is None:
         return None
-    return level_of_detail(sampler.texture, *uv_derivatives)
+    return (choice or level_of_detail)(sampler.texture, *uv_derivatives)

@@ -26,8 +26,10 @@ def length(v: np.ndarray) -> np.ndarray:
 
 
 def normalize(v: np.ndarray) -> np.ndarray:
-    """GLSL normalize(): v * inversesqrt(dot(v, v))."""
-    return v * (F32(1.0) / np.sqrt(dot(v, v)))[..., None]
+    """GLSL normalize(): v * inversesqrt(dot(v, v)); a zero vector gives NaN, as GLSL leaves it
+    undefined (no warning: the fragment's result is simply undefined)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return v * (F32(1.0) / np.sqrt(dot(v, v)))[..., None]
 
 
 def reflect(incident: np.ndarray, n: np.ndarray) -> np.ndarray:

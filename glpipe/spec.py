@@ -1,0 +1,364 @@
+"""What the OpenGL spec permits, pixel by pixel: the verdict of ``compare --mode spec``.
+
+The reference (the CPU) renders one of the answers the spec allows; an implementation may give
+another wherever the spec leaves latitude. The reference records, while it renders, what each
+pixel came from (:class:`Evidence`); ``verdict`` then accepts a differing pixel of the image
+under test exactly when one of these permits it, as the Khronos CTS verifiers do:
+
+- coverage (14.6.1): a pixel whose centre lies within the band of sub-pixel precision of a
+  surface edge may be covered or not; it must then show a candidate surface: the colour and
+  depth of the reference at the pixel or at one of its eight neighbours (the surface across the
+  edge, or what lies behind). The band is sqrt(2) (2^-b + 2^-8), b the implementation's
+  GL_SUBPIXEL_BITS and 8 the reference's.
+- depth (13.8, 14.6.3): the buffer's two least significant bits plus the depth slope times the
+  sample position error of the snapped vertices.
+- colour: every 8-bit conversion may round to either neighbour (2.3.5), once per write and once
+  per blended layer (17.3.6); attributes are evaluated at snapped vertices, so a value may move by
+  its slope across the image times the snapping error.
+- textures (8.14): any level of detail in the interval the spec allows for rho (between the
+  larger derivative and their sum): the reference shades the pixel again at both ends of the
+  interval and at every whole level between, and the answer must lie in that envelope, widened
+  by the filter weight precision (FILTER_STEPS).
+- lines (14.5.1): the diamond-exit rule, with the latitude the spec gives other algorithms: a
+  fragment may lie one unit in x or y from the rule's (so a drawn pixel's diamond is within one
+  unit and the precision of the segment), and a fragment the rule makes that is left out has
+  a neighbour drawn instead; the ends go either way.
+- implicit curves: a pixel next to the reference's curve pixel may carry the curve (the sign
+  change between pixel centres is decided in each implementation's float arithmetic).
+
+Failing pixels are counted by the bound they break.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+# what each pixel of the reference came from
+BACKGROUND, MESH, SKY, LINE, POLYGON, CURVE = range(6)
+STAGES = ("coverage", "depth", "color", "texture", "line", "curve")
+FILTER_STEPS = 2          # filter weight precision of an RGBA8 linear lookup, in 8-bit steps
+REFERENCE_SUBPIXEL_BITS = 8
+TILE = 8                  # pixels per side of the tiles that edges are binned into
+
+
+@dataclass
+class Evidence:
+    """What the reference knows of each pixel of its picture (GL row order, flattened).
+
+    kind    : (H * W,) uint8     BACKGROUND, MESH, SKY, LINE, POLYGON or CURVE
+    layers  : (H * W,) int16     blended writes at the pixel
+    textured: (H * W,) bool      its colour came from a mipmapped texture lookup
+    edges   : list of (k, 2, 2)  surface edges in window coordinates (triangles, polygons)
+    lines   : list of ((k, 2, 2), (4,) uint8)  line segments drawn by GL's line rule, and their colour
+    lookups : (H * W,) bool      its colour came from a texture lookup of any kind (2D, 3D, cube)
+    behind  : (H * W, 4) uint8   at pixels of 2D shapes: the colour before the shape was drawn
+    reshade : pixels (k,), lod(texture, dx, dy) -> (k, 4) uint8: the winning fragment shaded
+              again with another level of detail
+    surfaces: pixels (q,), edges (q,) indices into the concatenated ``edges`` -> ((q, 4) uint8,
+              (q,) depth, (q,) bool valid): the fragment of the triangle each edge belongs to,
+              shaded at the pixel even where the reference did not cover it
+    """
+
+    size: tuple
+    kind: np.ndarray = None
+    layers: np.ndarray = None
+    textured: np.ndarray = None
+    edges: list = field(default_factory=list)
+    lines: list = field(default_factory=list)
+    reshade: object = None
+    surfaces: object = None
+    lookups: np.ndarray = None
+    behind: np.ndarray = None
+
+    def __post_init__(self):
+        n = self.size[0] * self.size[1]
+        if self.kind is None:
+            self.kind = np.zeros(n, np.uint8)
+            self.layers = np.zeros(n, np.int16)
+            self.textured = np.zeros(n, bool)
+            self.lookups = np.zeros(n, bool)
+            self.behind = np.zeros((n, 4), np.uint8)
+
+
+@dataclass
+class Verdict:
+    """failing: stage -> failing pixels; band: differing pixels the edge band explains;
+    stage: (H, W) uint8, 0 where a pixel passes, else 1 + the index in STAGES it fails."""
+
+    failing: dict
+    band: int
+    subpixel_bits: int
+    stage: np.ndarray
+
+    @property
+    def passed(self) -> bool:
+        return not any(self.failing.values())
+
+    def failures(self) -> list[str]:
+        return [f"{n} pixels beyond the spec's {name} bound" for name, n in self.failing.items() if n]
+
+    def metrics(self) -> dict:
+        return {"failing": dict(self.failing), "band_pixels": self.band, "subpixel_bits": self.subpixel_bits}
+
+
+def band_width(subpixel_bits: int) -> float:
+    """Pixels either side of an edge where coverage may go either way."""
+    return math.sqrt(2.0) * (2.0 ** -subpixel_bits + 2.0 ** -REFERENCE_SUBPIXEL_BITS) + 1e-4
+
+
+def segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray, norm: str = "l2") -> np.ndarray:
+    """(k,) distance from (k, 2) points to (k, 2)-(k, 2) segments (``norm`` "l2" or "l1")."""
+    if norm == "l1":
+        return _l1_to_segment(points, a, b)
+    d = b - a
+    length2 = np.einsum("ij,ij->i", d, d)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.clip(np.einsum("ij,ij->i", points - a, d) / length2, 0.0, 1.0)
+    t = np.where(length2 > 0, t, 0.0)
+    offset = points - (a + t[:, None] * d)
+    return np.sqrt(np.einsum("ij,ij->i", offset, offset))
+
+
+def _l1_to_segment(points, a, b):
+    """The L1 distance from points to segments: the smallest diamond around the point that the
+    segment touches (a convex function along the segment: its minimum is at an end or where the
+    segment crosses the point's row or column)."""
+    d = b - a
+    candidates = [np.zeros(len(points)), np.ones(len(points))]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for axis in (0, 1):
+            t = (points[:, axis] - a[:, axis]) / d[:, axis]
+            candidates.append(np.where(np.isfinite(t), np.clip(t, 0, 1), 0.0))
+    best = np.full(len(points), np.inf)
+    for t in candidates:
+        q = a + t[:, None] * d
+        best = np.minimum(best, np.abs(points - q).sum(axis=1))
+    return best
+
+
+def nearest_segment(pixels: np.ndarray, width: int, segments: list, reach: float, norm: str = "l2",
+                    pairs: bool = False):
+    """(k,) float64: the distance from each pixel's centre to the nearest segment (inf beyond
+    ``reach``). Segments are binned into TILE-pixel tiles (only tiles holding a pixel asked about).
+    ``pairs``: instead, (pixel positions (q,), segment indices (q,), distances (q,)) of every
+    pixel and segment within ``reach`` of each other."""
+    out = np.full(len(pixels), np.inf)
+    none = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
+    if not len(pixels) or not segments:
+        return none if pairs else out
+    seg = np.concatenate([s.reshape(-1, 2, 2) for s in segments]).astype(np.float64)
+    finite = np.flatnonzero(np.isfinite(seg).all(axis=(1, 2)))
+    seg = seg[finite]
+    if not len(seg):
+        return none if pairs else out
+    ys, xs = np.divmod(pixels, width)
+    centres = np.stack([xs + 0.5, ys + 0.5], axis=1)
+    tiles_x = int(max(xs.max(), 0)) // TILE + 1
+    pixel_tile = (ys // TILE) * tiles_x + xs // TILE
+    wanted = np.zeros((int(ys.max()) // TILE + 1) * tiles_x, bool)
+    wanted[pixel_tile] = True
+    lo = np.floor((seg.min(axis=1) - reach) / TILE).astype(np.int64)
+    hi = np.floor((seg.max(axis=1) + reach) / TILE).astype(np.int64)
+    lo = np.maximum(lo, 0)
+    hi = np.minimum(hi, [tiles_x - 1, len(wanted) // tiles_x - 1])
+    keep = (hi >= lo).all(axis=1)
+    seg, lo, hi, finite = seg[keep], lo[keep], hi[keep], finite[keep]
+    span = hi - lo + 1
+    count = span[:, 0] * span[:, 1]
+    owner = np.repeat(np.arange(len(seg)), count)
+    local = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+    tx = lo[owner, 0] + local % span[owner, 0]
+    ty = lo[owner, 1] + local // span[owner, 0]
+    tile = ty * tiles_x + tx
+    hit = wanted[tile]
+    owner, tile = owner[hit], tile[hit]
+    order = np.argsort(tile, kind="stable")
+    owner, tile = owner[order], tile[order]
+    starts = np.searchsorted(tile, pixel_tile, "left")
+    ends = np.searchsorted(tile, pixel_tile, "right")
+    counts = ends - starts
+    if not counts.sum():
+        return none if pairs else out
+    which = np.repeat(np.arange(len(pixels)), counts)
+    index = owner[np.repeat(starts, counts) + (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts))]
+    distance = segment_distance(centres[which], seg[index, 0], seg[index, 1], norm)
+    if pairs:
+        near = distance <= reach
+        return which[near], finite[index[near]], distance[near]
+    np.minimum.at(out, which, distance)
+    out[out > reach] = np.inf
+    return out
+
+
+def _neighbourhood(image: np.ndarray, ys: np.ndarray, xs: np.ndarray) -> np.ndarray:
+    """(k, 9, c) values of the 3x3 neighbourhood of each pixel, edges clamped."""
+    h, w = image.shape[:2]
+    out = []
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            out.append(image[np.clip(ys + dy, 0, h - 1), np.clip(xs + dx, 0, w - 1)])
+    return np.stack(out, axis=1)
+
+
+def _slope(image: np.ndarray, ys: np.ndarray, xs: np.ndarray) -> np.ndarray:
+    """(k, c) |d/dx| + |d/dy| of an image at pixels, one-sided (the smaller difference to either
+    neighbour), so a step next to a pixel does not count as its slope."""
+    h, w = image.shape[:2]
+    v = image.astype(np.float64)
+    here = v[ys, xs]
+
+    def side(dy, dx):
+        return np.abs(v[np.clip(ys + dy, 0, h - 1), np.clip(xs + dx, 0, w - 1)] - here)
+
+    # fmin: a missing neighbour (NaN, e.g. background beside a silhouette) leaves the other side
+    return np.fmin(side(0, -1), side(0, 1)) + np.fmin(side(-1, 0), side(1, 0))
+
+
+def verdict(reference, test, evidence: Evidence, subpixel_bits: int) -> Verdict:
+    """Accept each pixel where ``test`` differs from ``reference`` (Frames, top row first) only
+    when a latitude of the spec explains it."""
+    a_color, b_color = reference.color[::-1], test.color[::-1]  # GL rows, as the evidence
+    a_depth, b_depth = reference.depth[::-1], test.depth[::-1]
+    h, w = a_color.shape[:2]
+    differs = (a_color.view(np.uint32)[..., 0] != b_color.view(np.uint32)[..., 0]) | (a_depth != b_depth)
+    pixels = np.flatnonzero(differs)
+    stage = np.zeros(h * w, np.uint8)
+    failing = dict.fromkeys(STAGES, 0)
+    if not len(pixels):
+        return Verdict(failing, 0, subpixel_bits, stage.reshape(h, w)[::-1])
+    ys, xs = np.divmod(pixels, w)
+    delta = 2.0 ** -subpixel_bits + 2.0 ** -REFERENCE_SUBPIXEL_BITS  # sample position error, pixels
+    kind = evidence.kind[pixels]
+    a = a_color[ys, xs].astype(np.int64)
+    b = b_color[ys, xs].astype(np.int64)
+    za, zb = a_depth[ys, xs].astype(np.float64), b_depth[ys, xs].astype(np.float64)
+    cov_a, cov_b = za < 1.0, zb < 1.0
+    # colour: each write and each blended layer may round either way; a value may move by its
+    # slope times the sample position error
+    steps = 1 + evidence.layers[pixels].astype(np.int64) + np.ceil(_slope(a_color, ys, xs).max(axis=1) * delta).astype(np.int64)
+    lookups = (kind == SKY) | (evidence.lookups[pixels] & (kind == MESH))
+    slack = steps + np.where(lookups, FILTER_STEPS, 0)
+    around = _neighbourhood(a_color, ys, xs).astype(np.int64)
+    candidate = np.abs(around - b[:, None, :]).max(axis=2).min(axis=1)  # nearest colour around
+    in_range = ((b >= around.min(axis=1) - slack[:, None]) & (b <= around.max(axis=1) + slack[:, None])).all(axis=1)
+    # depth: two bits of the 24-bit buffer, plus the slope times the sample position error
+    depth_slope = np.nan_to_num(_slope(np.where(a_depth < 1.0, a_depth, np.nan)[..., None], ys, xs)[:, 0], nan=0.0)
+    depth_bound = 4.0 * 2.0 ** -24 + depth_slope * delta
+    around_depth = _neighbourhood(a_depth[..., None], ys, xs)[..., 0].astype(np.float64)
+    depth_candidate = np.abs(around_depth - zb[:, None]).min(axis=1) <= depth_bound + 4.0 * 2.0 ** -24
+    ok = np.zeros(len(pixels), bool)
+    blame = {}  # stage -> the pixels whose failure it would explain, in the order of STAGES
+
+    def fail(where, name):
+        blame[name] = blame.get(name, np.zeros(len(pixels), bool)) | where
+
+    # 2D lines (see above): a drawn pixel within one unit of a diamond the segment passes through,
+    # a left-out one with a line pixel of the test beside it (or not one the rule makes), showing
+    # what the reference had there before the line or around it
+    line_pixels = np.zeros(len(pixels), bool)
+    for segments, color in evidence.lines:
+        reach = nearest_segment(pixels, w, [segments], 2.0 + delta, "l1")
+        ends = nearest_segment(pixels, w, [np.stack([segments[:, 0], segments[:, 0]], axis=1),
+                                           np.stack([segments[:, 1], segments[:, 1]], axis=1)], 0.5 + delta, "l1")
+        mine = reach <= 2.0 + delta
+        b_line, a_line = (b == color).all(axis=1), (a == color).all(axis=1)
+        drawn, left_out = mine & b_line & ~a_line, mine & a_line & ~b_line
+        beside = (_neighbourhood(b_color, ys, xs).astype(np.int64) == color).all(axis=2).any(axis=1)
+        beside |= (xs == 0) | (xs == w - 1) | (ys == 0) | (ys == h - 1)  # its neighbour may be off the image
+        behind = np.abs(evidence.behind[pixels].astype(np.int64) - b).max(axis=1)
+        fine = (drawn & (reach <= 1.5 + delta)) | (left_out & (beside | (reach >= 0.5 - delta) | (ends <= 0.5 + delta))
+                                                    & ((candidate <= steps) | (behind <= steps)))
+        ok |= fine
+        fail(drawn | left_out, "line")
+        line_pixels |= drawn | left_out
+
+    # implicit curves: the curve may sit one pixel over
+    curve = (kind == CURVE) | (_neighbourhood(evidence.kind.reshape(h, w), ys, xs) == CURVE).any(axis=1)
+    ok |= curve & (candidate <= steps)
+    fail(curve, "curve")
+
+    # coverage: within the band of an edge either answer, showing a candidate surface: the
+    # colour of the reference around the pixel (or between, where attributes are extrapolated
+    # past the edge) and a depth there
+    width_px = band_width(subpixel_bits)
+    near, edge_index, _ = nearest_segment(pixels, w, evidence.edges, width_px, pairs=True)
+    band = np.zeros(len(pixels), bool)
+    band[near] = True
+    band &= ~line_pixels & ~curve
+    ok |= band & ((candidate <= slack) | in_range) & (~cov_b | depth_candidate)
+    # else the triangle whose edge it is, shaded at the pixel (its attributes extrapolated); under
+    # blended layers, a colour between that surface's and the reference's
+    ask = band & ~ok
+    if ask.any() and evidence.surfaces is not None:
+        pick = ask[near]
+        colours, depths, valid = evidence.surfaces(pixels[near[pick]], edge_index[pick])
+        q = near[pick]
+        colours = colours.astype(np.int64)
+        layered = (evidence.layers[pixels[q]] > 0)[:, None]
+        low = np.where(layered, np.minimum(colours, a[q]), colours) - slack[q, None]
+        high = np.where(layered, np.maximum(colours, a[q]), colours) + slack[q, None]
+        match = valid & ((b[q] >= low) & (b[q] <= high)).all(axis=1) & (
+            ~cov_b[q] | (np.abs(depths - zb[q]) <= depth_bound[q] + 4.0 * 2.0 ** -24))
+        ok[q[match]] = True
+    fail((cov_a != cov_b) & ~line_pixels & ~curve, "coverage")
+
+    # the same surface on both: depth, then colour (textures within their level-of-detail envelope)
+    inside = (cov_a == cov_b) & ~ok & ~line_pixels & ~curve
+    depth_ok = ~cov_a | (np.abs(za - zb) <= depth_bound) | (band & depth_candidate)
+    fail(inside & ~depth_ok, "depth")
+    inside &= depth_ok
+    color_ok = np.abs(a - b).max(axis=1) <= slack
+    # a lookup without mipmaps near a texel boundary may take the texel on either side (the
+    # coordinate's precision): a colour within the range of the reference's around the pixel
+    color_ok |= lookups & ~evidence.textured[pixels] & in_range
+    textured = inside & ~color_ok & evidence.textured[pixels] & (kind == MESH) & (evidence.layers[pixels] == 0)
+    if textured.any() and evidence.reshade is not None:
+        which = np.flatnonzero(textured)
+        lo, hi = texture_envelope(evidence, pixels[which])
+        widen = slack[which, None]
+        color_ok[which] = ((b[which] >= lo - widen) & (b[which] <= hi + widen)).all(axis=1)
+        ok[which] = color_ok[which]
+        fail(textured, "texture")
+    ok |= inside & color_ok
+    fail(inside & (kind == POLYGON), "coverage")  # a 2D polygon has no depth: its coverage shows in colour
+    fail(inside, "color")
+
+    # a pixel no rule accepts is blamed on the first stage that could have explained it
+    code = np.zeros(len(pixels), np.uint8)
+    for k, name in enumerate(("line", "curve", "coverage", "depth", "texture", "color")):
+        code[blame.get(name, np.zeros(len(pixels), bool)) & ~ok & (code == 0)] = 1 + STAGES.index(name)
+    code[~ok & (code == 0)] = 1 + STAGES.index("color")
+    for k, name in enumerate(STAGES):
+        failing[name] = int(np.count_nonzero(code == k + 1))
+    stage[pixels] = code
+    return Verdict(failing, int(np.count_nonzero(band & ok)), subpixel_bits, stage.reshape(h, w)[::-1])
+
+
+def lod_bounds(texture, dst_dx: np.ndarray, dst_dy: np.ndarray):
+    """((k,), (k,)) float64: the interval of lambda the spec permits (8.14.1) for (k, 2)
+    derivatives of (s, t): rho may be any f with max(m_u, m_v) <= f <= m_u + m_v, where m_u is
+    max(|du/dx|, |du/dy|) and m_v likewise (u, v in texels of level 0)."""
+    w, h = texture.size
+    m = np.maximum(np.abs(dst_dx.astype(np.float64)), np.abs(dst_dy.astype(np.float64))) * np.array([w, h], dtype=np.float64)
+    with np.errstate(divide="ignore"):
+        return np.log2(m.max(axis=1)), np.log2(m.sum(axis=1))
+
+
+def texture_envelope(evidence: Evidence, pixels: np.ndarray):
+    """((k, 4), (k, 4)) int64 per-channel bounds of the pixels' colours over every level of
+    detail in the interval the spec permits: its ends and the whole level between (the interval
+    is at most one level wide, as m_u + m_v <= 2 max(m_u, m_v))."""
+    def at(fraction=None, level=None):
+        def choose(texture, dx, dy):
+            lo, hi = lod_bounds(texture, dx, dy)
+            if level is not None:
+                return np.clip(np.floor(lo) + level, lo, hi).astype(np.float32)
+            return (lo + fraction * (hi - lo)).astype(np.float32)
+        return choose
+
+    variants = [evidence.reshade(pixels, at(0.0)), evidence.reshade(pixels, at(1.0))]
+    variants.append(evidence.reshade(pixels, at(level=1)))
+    stack = np.stack(variants).astype(np.int64)
+    return stack.min(axis=0), stack.max(axis=0)
