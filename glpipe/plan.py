@@ -15,7 +15,7 @@ column-major), vectors and arrays float32, sampler uniforms the unit number.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 

@@ -22,12 +22,13 @@ import numpy as np
 from ..environment import CubeMap
 from ..frame import Frame
 from ..plan import FRAME, PassInput, RenderedCube, plan
+from ..spec import SKY
 from . import assembly, clipping, interpolation, raster, workers
-from ..spec import CURVE, LINE, MESH, POLYGON, SKY
 from .fragment_ops import PainterBuffer, VisibilityBuffer, blend, depth_test_no_write, resolve_abuffer
 from .programs import MeshUniforms, mesh_fragment_shader, mesh_uniforms, mesh_vertex_shader, sky_fragment_shader
 from .shapes import draw_shape
 from .state import Framebuffer, GLState, RasterState, Viewport, depth_to_fixed, fixed_to_depth, float_to_unorm8
+from .witness import Witness, mipmapped
 
 
 @dataclass
@@ -132,97 +133,6 @@ def resolve(vis, records: list[DrawRecord], framebuffer: Framebuffer, witness=No
             witness.shaded(rec, pixels[mine], primitives[mine] - rec.first_primitive)
 
 
-class Witness:
-    """Fills a glpipe.spec.Evidence while the FRAME target is drawn: what each pixel came from,
-    the edges of every surface, the lines, and how to shade a pixel's fragment again."""
-
-    def __init__(self, evidence):
-        self.evidence = evidence
-        n = len(evidence.kind)
-        self.records: list[DrawRecord] = []
-        self.owner = np.full(n, -1, np.int64)
-        self.owner_tri = np.zeros(n, np.int64)
-        self.edge_records: list = []  # per entry of evidence.edges: (record or None, its edge count)
-        evidence.reshade = self.reshade
-        evidence.surfaces = self.surfaces
-
-    def drew(self, record: DrawRecord) -> None:
-        w = record.clipped[..., :2]
-        self.evidence.edges.append(np.stack([w, np.roll(w, -1, axis=1)], axis=2).reshape(-1, 2, 2))
-        self.edge_records.append((record, 3 * len(w)))
-
-    def surfaces(self, pixels: np.ndarray, edges: np.ndarray):
-        """((q, 4) uint8, (q,) depth, (q,) bool): at each pixel, the fragment of the triangle that
-        edge ``edges[k]`` belongs to (False where it has none: culled, or a polygon's edge)."""
-        colours = np.zeros((len(pixels), 4), np.uint8)
-        depths = np.ones(len(pixels))
-        valid = np.zeros(len(pixels), bool)
-        width = self.evidence.size[0]
-        start = 0
-        for record, count in self.edge_records:
-            mine = np.flatnonzero((edges >= start) & (edges < start + count))
-            base, start = start, start + count
-            if record is None or not len(mine):
-                continue
-            clipped = (edges[mine] - base) // 3
-            tris = record.triangles
-            local = np.searchsorted(tris.index, clipped)
-            drawn = (local < len(tris)) & (tris.index[np.minimum(local, len(tris) - 1)] == clipped)
-            mine, local = mine[drawn], local[drawn]
-            if not len(mine):
-                continue
-            x, y = pixels[mine] % width, pixels[mine] // width
-            colours[mine] = float_to_unorm8(shade(record, local, x, y))
-            plane = raster.planes(tris.window[local], tris.window[local][..., 2:3])
-            depths[mine] = fixed_to_depth(depth_to_fixed(raster.evaluate_planes(plane, np.arange(len(local)), x, y)[:, 0]))
-            valid[mine] = True
-        return colours, depths, valid
-
-    def shaded(self, record: DrawRecord, pixels: np.ndarray, tri: np.ndarray) -> None:
-        e = self.evidence
-        if not self.records or self.records[-1] is not record:
-            self.records.append(record)
-        self.owner[pixels], self.owner_tri[pixels] = len(self.records) - 1, tri
-        e.kind[pixels], e.layers[pixels] = MESH, 0
-        u = record.uniforms
-        e.textured[pixels] = _mipmapped(record)
-        e.lookups[pixels] = any(s is not None for s in (u.texture, u.specular_map, u.bump_map, u.volume)) or (
-            u.environment is not None and u.reflectivity > 0)
-
-    def blended(self, pixels: np.ndarray, textured: bool) -> None:
-        e = self.evidence
-        np.add.at(e.layers, pixels, 1)
-        e.kind[pixels] = np.where(e.kind[pixels] == 0, MESH, e.kind[pixels])
-        e.textured[pixels] |= textured
-
-    def covered_by_shape(self, item, mask: np.ndarray, before: np.ndarray) -> None:
-        e = self.evidence
-        kind = {"line": LINE, "polyline": LINE, "explicit": LINE, "parametric": LINE, "polygon": POLYGON}
-        pixels = np.flatnonzero(mask.reshape(-1))
-        e.behind[pixels] = before[pixels]
-        e.kind[pixels], e.layers[pixels], e.textured[pixels] = kind.get(item.shape.type, CURVE), 0, False
-        self.owner[pixels] = -1
-        if item.geometry.mode in ("lines", "line_strip"):
-            v = item.geometry.attributes["a_pixel"].astype(np.float64)
-            segments = v.reshape(-1, 2, 2) if item.geometry.mode == "lines" else np.stack([v[:-1], v[1:]], axis=1)
-            e.lines.append((segments, float_to_unorm8(np.asarray(item.shape.color, np.float32)).astype(np.int64)))
-        elif item.shape.type == "polygon":
-            p = np.asarray(item.shape.points, dtype=np.float64)
-            e.edges.append(np.stack([p, np.roll(p, -1, axis=0)], axis=1))
-            self.edge_records.append((None, len(p)))
-
-    def reshade(self, pixels: np.ndarray, lod) -> np.ndarray:
-        """(k, 4) uint8: the winning fragments of ``pixels`` shaded again with ``lod``."""
-        out = np.zeros((len(pixels), 4), np.uint8)
-        width = self.evidence.size[0]
-        owner = self.owner[pixels]
-        for k in np.unique(owner[owner >= 0]):
-            mine = owner == k
-            p = pixels[mine]
-            out[mine] = float_to_unorm8(shade(self.records[k], self.owner_tri[p], p % width, p // width, lod))
-        return out
-
-
 # --- executing a plan ------------------------------------------------------------------------
 def render_scene(scene) -> Frame:
     """Render a :class:`glpipe.Scene` with the reference pipeline; same contract as the GPU's."""
@@ -232,7 +142,7 @@ def render_scene(scene) -> Frame:
 def execute(the_plan, evidence=None) -> Frame:
     """Run every pass of ``the_plan``; the Frame holds its FRAME target. ``evidence``: a
     glpipe.spec.Evidence of the plan's size, filled while FRAME is drawn (for compare --mode spec)."""
-    witness = Witness(evidence) if evidence is not None else None
+    witness = Witness(evidence, shade) if evidence is not None else None
     targets: dict[str, Framebuffer] = {}
     rendered: dict = {}  # offscreen target name -> its colour (H, W, 4) uint8, GL rows
     for k, p in enumerate(the_plan.passes):
@@ -335,11 +245,6 @@ def fragments_passing(item, framebuffer: Framebuffer, rendered: dict):
     return record, passed
 
 
-def _mipmapped(record) -> bool:
-    u = record.uniforms
-    return any(s is not None and s.filter == "mipmap" for s in (u.texture, u.specular_map))
-
-
 def blended_draw(item, framebuffer: Framebuffer, rendered: dict, witness: Witness | None = None) -> None:
     """A blended mesh draw: depth-tested against what is drawn without writing depth, shaded,
     and blended in primitive order."""
@@ -349,7 +254,7 @@ def blended_draw(item, framebuffer: Framebuffer, rendered: dict, witness: Witnes
     for tri, x, y, order, pixel, z in passed:
         blend(framebuffer, pixel, order, shade(record, tri, x, y), item.state.blend)
         if witness is not None:
-            witness.blended(pixel, _mipmapped(record))
+            witness.blended(pixel, mipmapped(record))
 
 
 def peel(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | None = None) -> None:
@@ -363,7 +268,7 @@ def peel(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | None = 
             witness.drew(record)
         for tri, x, y, order, pixel, z in passed:
             if witness is not None:
-                witness.blended(pixel, _mipmapped(record))
+                witness.blended(pixel, mipmapped(record))
             pixels.append(pixel)
             zs.append(z)
             orders.append(order + submitted)

@@ -1,0 +1,112 @@
+"""What the reference knows of each pixel while it draws the FRAME target, for compare --mode spec.
+
+A :class:`Witness` fills a glpipe.spec.Evidence as the CPU executor runs: which kind of draw each
+pixel came from, the edges of every surface, the lines, the texture lookups and blended layers,
+and how to shade a pixel's fragment again (with another level of detail, or a triangle's fragment
+at a pixel the reference did not cover), so the verdict can ask for the candidates the spec allows.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..spec import CURVE, LINE, MESH, POLYGON
+from . import raster
+from .state import depth_to_fixed, fixed_to_depth, float_to_unorm8
+
+
+def mipmapped(record) -> bool:
+    """A draw record whose colour comes through a mipmapped texture lookup."""
+    u = record.uniforms
+    return any(s is not None and s.filter == "mipmap" for s in (u.texture, u.specular_map))
+
+
+class Witness:
+    """Fills a glpipe.spec.Evidence while the FRAME target is drawn: what each pixel came from,
+    the edges of every surface, the lines, and how to shade a pixel's fragment again."""
+
+    def __init__(self, evidence, shade):
+        self.evidence = evidence
+        self.shade = shade  # pipeline.shade(record, tri, x, y, lod)
+        n = len(evidence.kind)
+        self.records: list = []
+        self.owner = np.full(n, -1, np.int64)
+        self.owner_tri = np.zeros(n, np.int64)
+        self.edge_records: list = []  # per entry of evidence.edges: (record or None, its edge count)
+        evidence.reshade = self.reshade
+        evidence.surfaces = self.surfaces
+
+    def drew(self, record) -> None:
+        w = record.clipped[..., :2]
+        self.evidence.edges.append(np.stack([w, np.roll(w, -1, axis=1)], axis=2).reshape(-1, 2, 2))
+        self.edge_records.append((record, 3 * len(w)))
+
+    def surfaces(self, pixels: np.ndarray, edges: np.ndarray):
+        """((q, 4) uint8, (q,) depth, (q,) bool): at each pixel, the fragment of the triangle that
+        edge ``edges[k]`` belongs to (False where it has none: culled, or a polygon's edge)."""
+        colours = np.zeros((len(pixels), 4), np.uint8)
+        depths = np.ones(len(pixels))
+        valid = np.zeros(len(pixels), bool)
+        width = self.evidence.size[0]
+        start = 0
+        for record, count in self.edge_records:
+            mine = np.flatnonzero((edges >= start) & (edges < start + count))
+            base, start = start, start + count
+            if record is None or not len(mine):
+                continue
+            clipped = (edges[mine] - base) // 3
+            tris = record.triangles
+            local = np.searchsorted(tris.index, clipped)
+            drawn = (local < len(tris)) & (tris.index[np.minimum(local, len(tris) - 1)] == clipped)
+            mine, local = mine[drawn], local[drawn]
+            if not len(mine):
+                continue
+            x, y = pixels[mine] % width, pixels[mine] // width
+            colours[mine] = float_to_unorm8(self.shade(record, local, x, y))
+            plane = raster.planes(tris.window[local], tris.window[local][..., 2:3])
+            depths[mine] = fixed_to_depth(depth_to_fixed(raster.evaluate_planes(plane, np.arange(len(local)), x, y)[:, 0]))
+            valid[mine] = True
+        return colours, depths, valid
+
+    def shaded(self, record, pixels: np.ndarray, tri: np.ndarray) -> None:
+        e = self.evidence
+        if not self.records or self.records[-1] is not record:
+            self.records.append(record)
+        self.owner[pixels], self.owner_tri[pixels] = len(self.records) - 1, tri
+        e.kind[pixels], e.layers[pixels] = MESH, 0
+        u = record.uniforms
+        e.textured[pixels] = mipmapped(record)
+        e.lookups[pixels] = any(s is not None for s in (u.texture, u.specular_map, u.bump_map, u.volume)) or (
+            u.environment is not None and u.reflectivity > 0)
+
+    def blended(self, pixels: np.ndarray, textured: bool) -> None:
+        e = self.evidence
+        np.add.at(e.layers, pixels, 1)
+        e.kind[pixels] = np.where(e.kind[pixels] == 0, MESH, e.kind[pixels])
+        e.textured[pixels] |= textured
+
+    def covered_by_shape(self, item, mask: np.ndarray, before: np.ndarray) -> None:
+        e = self.evidence
+        kind = {"line": LINE, "polyline": LINE, "explicit": LINE, "parametric": LINE, "polygon": POLYGON}
+        pixels = np.flatnonzero(mask.reshape(-1))
+        e.behind[pixels] = before[pixels]
+        e.kind[pixels], e.layers[pixels], e.textured[pixels] = kind.get(item.shape.type, CURVE), 0, False
+        self.owner[pixels] = -1
+        if item.geometry.mode in ("lines", "line_strip"):
+            v = item.geometry.attributes["a_pixel"].astype(np.float64)
+            segments = v.reshape(-1, 2, 2) if item.geometry.mode == "lines" else np.stack([v[:-1], v[1:]], axis=1)
+            e.lines.append((segments, float_to_unorm8(np.asarray(item.shape.color, np.float32)).astype(np.int64)))
+        elif item.shape.type == "polygon":
+            p = np.asarray(item.shape.points, dtype=np.float64)
+            e.edges.append(np.stack([p, np.roll(p, -1, axis=0)], axis=1))
+            self.edge_records.append((None, len(p)))
+
+    def reshade(self, pixels: np.ndarray, lod) -> np.ndarray:
+        """(k, 4) uint8: the winning fragments of ``pixels`` shaded again with ``lod``."""
+        out = np.zeros((len(pixels), 4), np.uint8)
+        width = self.evidence.size[0]
+        owner = self.owner[pixels]
+        for k in np.unique(owner[owner >= 0]):
+            mine = owner == k
+            p = pixels[mine]
+            out[mine] = float_to_unorm8(self.shade(self.records[k], self.owner_tri[p], p % width, p // width, lod))
+        return out
