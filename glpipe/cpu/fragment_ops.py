@@ -32,7 +32,10 @@ class VisibilityBuffer:
         width, height = size
         self.size = size
         self.func = func
-        self.depth = np.asarray(depth).astype(np.uint64)
+        depth = np.asarray(depth, dtype=np.uint32)
+        if depth.ndim and len(depth) and depth.min() == depth.max():
+            depth = depth[0]  # a cleared buffer: one value to compare with, no gather per fragment
+        self.depth = depth
         self.key = np.full(width * height, EMPTY, dtype=np.uint64)
 
     def depth_test(self, state: DepthState, pixel: np.ndarray, depth_fixed: np.ndarray, primitive: np.ndarray) -> None:
@@ -42,13 +45,13 @@ class VisibilityBuffer:
         """
         if not state.test or state.func != self.func or not state.write:
             raise NotImplementedError("a visibility buffer batches draws with the depth test on and depth writes on")
-        z = depth_fixed.astype(np.uint64)
         before = self.depth if self.depth.ndim == 0 else self.depth[pixel]
-        passes = z < before if self.func == "less" else z <= before
+        passes = depth_fixed < before if self.func == "less" else depth_fixed <= before
         rank = primitive[passes].astype(np.uint64)
         if self.func == "lequal":
             rank = PRIMITIVE_MASK - 1 - rank  # the latest primitive has the smallest key
-        np.minimum.at(self.key, pixel[passes], (z[passes] << np.uint64(PRIMITIVE_BITS)) | rank)
+        key = (depth_fixed[passes].astype(np.uint64) << np.uint64(PRIMITIVE_BITS)) | rank
+        np.minimum.at(self.key, pixel[passes], key)
 
     def winners(self):
         """(pixel (p,) int64, primitive (p,) int64, depth_fixed (p,) uint32) of every pixel drawn."""
