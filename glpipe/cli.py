@@ -558,7 +558,7 @@ def main(argv=None) -> int:
         return _internal_error(exc, "--debug" in (sys.argv[1:] if argv is None else argv))
     install_signal_handlers()  # SIGTERM / SIGINT remove the temporary files of writes in flight
     try:
-        code = COMMANDS[args.command](args)
+        code = _interruptible(COMMANDS[args.command], args)
         return 130 if interrupted() and args.command != "play" else code
     except GlpipeError as exc:
         if interrupted():  # a Ctrl-C a library swallowed, then an error it caused: the Ctrl-C is the news
@@ -576,6 +576,42 @@ def main(argv=None) -> int:
 
 
 INTERNAL_ERROR = 3
+
+
+def _interruptible(command, args) -> int:
+    """Run ``command(args)`` on a worker thread while the main thread waits in short steps, so
+    Ctrl-C is handled within a fraction of a second even while the worker is inside a long C call
+    (a GL draw, a numpy loop) that Python's signal handling cannot interrupt."""
+    import threading
+
+    outcome = {}
+
+    def work():
+        try:
+            outcome["code"] = command(args)
+        except BaseException as exc:  # handed to the main thread, which reports it
+            outcome["error"] = exc
+
+    worker = threading.Thread(target=work, name="glpipe-command", daemon=True)
+    worker.start()
+    try:
+        while worker.is_alive():
+            worker.join(0.05)
+    except KeyboardInterrupt:
+        # the signal handler removed the temporary files; the folders the command made go too,
+        # and nothing more is written: the process ends now, whatever the worker is doing
+        from .outputs import abandon
+
+        abandon()
+        watching = args.command == "play" and getattr(args, "watch", False)
+        if not watching:
+            print("glpipe: interrupted", file=sys.stderr)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0 if watching else 130)
+    if "error" in outcome:
+        raise outcome["error"]
+    return outcome["code"]
 
 
 def _internal_error(exc: BaseException, debug: bool) -> int:

@@ -344,13 +344,19 @@ def _on_signal(signum, frame) -> None:
         _interrupted = True
         remove_temporaries()
         raise KeyboardInterrupt  # Python's own behaviour: the CLI returns 130, --watch stops cleanly
+    abandon()
+    sys.stderr.flush()
+    os._exit(128 + signum)
+
+
+def abandon() -> None:
+    """Before the process exits at once: remove every temporary file in flight and the (empty)
+    folders open transactions made, and keep other threads from writing more."""
     # keep other threads from creating or renaming a temporary file while we clean up; the main
     # thread may itself hold the guard (interrupted inside it), hence the timeout
     _guard.acquire(timeout=1.0)
     remove_temporaries()
     _remove_empty(_folders)
-    sys.stderr.flush()
-    os._exit(128 + signum)
 
 
 def _after_fork_in_child() -> None:

@@ -36,6 +36,7 @@ import numpy as np
 from .errors import GlpipeError, ShaderError
 
 BUFFERS = ("A", "B", "C", "D")
+PIECE = 128  # pixels per side of the pieces a large pass is drawn in (see Playground._draw_in_pieces)
 PASS_NAMES = ("image", *BUFFERS)
 CHANNELS_FILE = "channels.toml"
 SAMPLE_RATE = 44100.0
@@ -909,7 +910,7 @@ class Playground:
             fbo.use()
             self.ctx.viewport = (0, 0, *self.size)
             self._feed(p, time, delta, fps, mouse, stamp)
-            p.vao.render(vertices=3)
+            self._draw_in_pieces(p.vao)
             self.newest[name] = target
             if name in self.mipmapped:
                 fbo.color_attachments[0].build_mipmaps()
@@ -917,7 +918,7 @@ class Playground:
         self.ctx.viewport = (0, 0, *self.size)
         self.image_target.clear(0.0, 0.0, 0.0, 1.0)
         self._feed(self.image_pass, time, delta, fps, mouse, stamp)
-        self.image_pass.vao.render(vertices=3)
+        self._draw_in_pieces(self.image_pass.vao)
         w, h = self.size
         image = np.frombuffer(self.image_target.read(components=4, alignment=1), np.uint8).reshape(h, w, 4)[::-1].copy()
         # sampler objects override a texture's own state: leave none bound for other code
@@ -931,6 +932,22 @@ class Playground:
 
             return Image.fromarray(image)
         return image
+
+    def _draw_in_pieces(self, vao) -> None:
+        """The full-screen triangle, drawn PIECE x PIECE pixels at a time under the scissor, each
+        piece finished before the next: a heavy shader's frame is then many short GL calls, and
+        Ctrl-C is handled between them (a GL call holds Python's lock until it returns). Pieces
+        start at even pixels, so no 2x2 quad straddles two and derivatives are unchanged."""
+        w, h = self.size
+        if w * h <= 4 * PIECE * PIECE:
+            vao.render(vertices=3)
+            return
+        for y in range(0, h, PIECE):
+            for x in range(0, w, PIECE):
+                self.ctx.scissor = (x, y, min(PIECE, w - x), min(PIECE, h - y))
+                vao.render(vertices=3)
+                self.ctx.finish()
+        self.ctx.scissor = None
 
     def frames(self, count: int, fps: float, start: float = 0.0, **kwargs):
         """Yield ``count`` images at times start + k / fps, frame numbers 0.. (iFrame, u_frame)."""
