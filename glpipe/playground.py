@@ -36,7 +36,8 @@ import numpy as np
 from .errors import GlpipeError, ShaderError
 
 BUFFERS = ("A", "B", "C", "D")
-PIECE = 128  # pixels per side of the pieces a large pass is drawn in (see Playground._draw_in_pieces)
+PIECE = 64           # pixels per side of the square a large pass is timed with (Playground._draw_in_pieces)
+CALL_SECONDS = 0.25  # the longest a piece of a pass should take: Ctrl-C waits for it
 PASS_NAMES = ("image", *BUFFERS)
 CHANNELS_FILE = "channels.toml"
 SAMPLE_RATE = 44100.0
@@ -934,20 +935,40 @@ class Playground:
         return image
 
     def _draw_in_pieces(self, vao) -> None:
-        """The full-screen triangle, drawn PIECE x PIECE pixels at a time under the scissor, each
-        piece finished before the next: a heavy shader's frame is then many short GL calls, and
-        Ctrl-C is handled between them (a GL call holds Python's lock until it returns). Pieces
-        start at even pixels, so no 2x2 quad straddles two and derivatives are unchanged."""
+        """The full-screen triangle, drawn under the scissor in pieces that each take at most about
+        CALL_SECONDS, each finished before the next: a heavy shader's frame is then many short GL
+        calls, and Ctrl-C is handled between them (a GL call holds Python's lock until it
+        returns). One PIECE-pixel square is timed first; a light shader then draws the frame in
+        one call. Pieces start at even pixels, so no 2x2 quad straddles two: derivatives, and so
+        the picture, are unchanged."""
+        import time
+
         w, h = self.size
-        if w * h <= 4 * PIECE * PIECE:
+        if w * h <= PIECE * PIECE:
             vao.render(vertices=3)
             return
-        for y in range(0, h, PIECE):
-            for x in range(0, w, PIECE):
-                self.ctx.scissor = (x, y, min(PIECE, w - x), min(PIECE, h - y))
-                vao.render(vertices=3)
-                self.ctx.finish()
+        pieces = []
+        start = time.perf_counter()
+        self._piece(vao, 0, 0, PIECE, PIECE)
+        per_pixel = (time.perf_counter() - start) / (min(PIECE, w) * min(PIECE, h))
+        budget = max(PIECE * PIECE, int(CALL_SECONDS / max(per_pixel, 1e-12)))
+        rows = budget // w // 2 * 2
+        if rows >= h:
+            pieces = [(0, 0, w, h)]
+        elif rows >= PIECE:
+            pieces = [(0, y, w, rows) for y in range(0, h, rows)]
+        else:
+            cols = max(PIECE, budget // PIECE // 2 * 2)
+            pieces = [(x, y, cols, PIECE) for y in range(0, h, PIECE) for x in range(0, w, cols)]
+        for x, y, pw, ph in pieces:
+            self._piece(vao, x, y, pw, ph)
         self.ctx.scissor = None
+
+    def _piece(self, vao, x: int, y: int, width: int, height: int) -> None:
+        w, h = self.size
+        self.ctx.scissor = (x, y, min(width, w - x), min(height, h - y))
+        vao.render(vertices=3)
+        self.ctx.finish()
 
     def frames(self, count: int, fps: float, start: float = 0.0, **kwargs):
         """Yield ``count`` images at times start + k / fps, frame numbers 0.. (iFrame, u_frame)."""

@@ -6,6 +6,8 @@ import subprocess
 import sys
 import time
 
+import numpy as np
+
 from conftest import SCENES
 
 HEAVY_SHADER = """#version 330 core
@@ -45,3 +47,17 @@ def test_ctrl_c_stops_a_heavy_shader(tmp_path):
                                           tmp_path / "anim.gif"], 2.0, tmp_path)
     assert code == 130 and took < 1.5, (code, took, stderr)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["heavy.frag"]
+
+
+def test_a_pass_drawn_in_pieces_is_the_same_picture(gl, tmp_path, monkeypatch):
+    """Pieces under the scissor (each at most CALL_SECONDS) change no pixel, derivatives included."""
+    from glpipe import playground
+
+    shader = tmp_path / "d.frag"
+    shader.write_text("void mainImage(out vec4 c, in vec2 p) { vec2 q = p / iResolution.xy;\n"
+                      "  float v = sin(q.x * 40.0) * cos(q.y * 33.0);\n"
+                      "  c = vec4(fwidth(v) * 10.0, dFdx(q.x) * 300.0, v * 0.5 + 0.5, 1.0); }\n")
+    whole = playground.Playground(shader, size=(300, 200)).render(time=0.5)
+    monkeypatch.setattr(playground, "CALL_SECONDS", 1e-9)  # every piece the smallest: 64 x 64
+    pieces = playground.Playground(shader, size=(300, 200)).render(time=0.5)
+    assert np.array_equal(whole, pieces) and np.ptp(whole[..., 0]) > 50 and np.ptp(whole[..., 2]) > 50
