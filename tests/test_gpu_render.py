@@ -268,3 +268,16 @@ def test_no_context_message_names_packages(monkeypatch):
 def test_bad_gl_variable_is_exit_2():
     result = run_cli("info", env={"GLPIPE_GL": "vulkan"})
     assert result.returncode == 2 and "GLPIPE_GL" in result.stderr and "vulkan" in result.stderr
+
+
+def test_texture_past_the_gpus_limit_is_refused(gl, monkeypatch):
+    """A texture larger than GL_MAX_TEXTURE_SIZE would be incomplete and sample black: refused."""
+    from glpipe.gpu.renderer import GpuRenderer
+
+    scene = glpipe.load_scene(SCENES / "texture_perspective.toml").with_size((32, 32))
+    info = dict(gl.ctx.info)
+    info["GL_MAX_TEXTURE_SIZE"] = 64  # as a small GPU would say
+    monkeypatch.setattr(type(gl.ctx), "info", property(lambda self: info))
+    with GpuRenderer(gl) as renderer, pytest.raises(glpipe.ContextError) as caught:
+        renderer.render(scene)
+    assert "GL_MAX_TEXTURE_SIZE of 64" in str(caught.value) and "\n" not in str(caught.value)

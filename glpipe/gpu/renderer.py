@@ -276,6 +276,13 @@ class GpuRenderer:
 
     def _make_texture(self, source, kind: str):
         ctx = self.ctx
+        limit_name = {"2d": "GL_MAX_TEXTURE_SIZE", "3d": "GL_MAX_3D_TEXTURE_SIZE", "cube": "GL_MAX_CUBE_MAP_TEXTURE_SIZE"}[kind]
+        limit = int(ctx.info.get(limit_name) or 0)
+        sides = source.size if kind == "2d" else (source.data.shape[:3] if kind == "3d" else (source.size,))
+        if limit and max(sides) > limit:
+            # past the limit a texture is incomplete and samples black: refuse it instead
+            raise ContextError(f"{getattr(source, 'name', '') or 'a texture'}: {kind} texture of "
+                               f"{'x'.join(str(v) for v in sides)} texels exceeds this OpenGL's {limit_name} of {limit}")
         if kind == "2d":
             assert isinstance(source, Texture)
             tex = ctx.texture(source.size, 4, source.levels[0].tobytes())
