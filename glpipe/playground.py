@@ -294,7 +294,8 @@ class Pass:
                         driver = Path(folder) / "driver.glsl"
                         files = [source.common] if source.common is not None else []
                         driver.write_text("".join(f'#include "{Path(f).resolve()}"\n' for f in (*files, self.path)))
-                        fragment = preprocess(driver, defines, (self.path.parent, *search_dirs), prelude=prelude,
+                        folders = [Path(f).resolve().parent for f in (*files, self.path)]
+                        fragment = preprocess(driver, defines, (*folders, *search_dirs), prelude=prelude,
                                               epilogue=epilogue, default_version=version_line)
                         fragment = ShaderSource(fragment.text, tuple(Path("<glpipe driver>") if p == driver.resolve() else p
                                                                      for p in fragment.files))

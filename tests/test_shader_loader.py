@@ -99,3 +99,26 @@ def test_directives_inside_block_comments_are_text(gl, tmp_path):
     vertex = tmp_path / "v.vert"
     vertex.write_text("#version 330 core\nvoid main() { gl_Position = vec4(0.0); }\n")
     assert build_program(gl.ctx, vertex, shader) is not None  # the driver takes it as GLSL 330
+
+
+def test_include_outside_the_shaders_folders_is_refused(tmp_path):
+    """#include reads only the main file's folder tree, the include paths and glpipe's shaders."""
+    (tmp_path / "secret").mkdir()
+    (tmp_path / "secret" / "key.glsl").write_text("float secret_identifier;\n")
+    project = tmp_path / "project"
+    (project / "lib").mkdir(parents=True)
+    (project / "lib" / "ok.glsl").write_text('#include "../../secret/key.glsl"\n')
+    for text, fine in (('#include "lib/ok.glsl"\n', False), (f'#include "{tmp_path / "secret" / "key.glsl"}"\n', False),
+                       ('#include "../secret/key.glsl"\n', False), ('#include "lighting.glsl"\n', True)):
+        main = project / "main.frag"
+        main.write_text("#version 330 core\n" + text)
+        if fine:
+            assert "illuminate" in preprocess(main).text
+            continue
+        with pytest.raises(ShaderError) as caught:
+            preprocess(main)
+        message = str(caught.value)
+        assert "outside the shader's folder" in message and "secret_identifier" not in message
+    # the folder given as an include path is inside
+    main.write_text('#version 330 core\n#include "key.glsl"\n')
+    assert "secret_identifier" in preprocess(main, search_dirs=[tmp_path / "secret"]).text

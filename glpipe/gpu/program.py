@@ -67,7 +67,9 @@ def preprocess(path, defines: dict | None = None, search_dirs=(), prelude: str =
     """Resolve includes in the GLSL file ``path``; ``defines`` and ``prelude`` go right after ``#version``.
 
     Includes are looked up beside the including file, then in ``search_dirs``, then in glpipe's
-    shaders/. An include cycle or a missing file raises ShaderError naming the file and line.
+    shaders/, and must lie inside one of those (the main file's folder tree, the search folders,
+    shaders/). An include cycle, a missing file or one outside raises ShaderError naming the file
+    and line.
     A file without ``#version`` gets ``default_version`` (an error when None). ``prelude`` and
     ``epilogue`` are glpipe's own code around the user's (a wrapper); they carry source numbers
     of their own, so the user's lines keep their numbers in every message.
@@ -122,12 +124,18 @@ def preprocess(path, defines: dict | None = None, search_dirs=(), prelude: str =
             target = _find_include(m.group(1), p.parent, search_dirs)
             if target is None:
                 raise ShaderError([f"{here}: #include \"{m.group(1)}\": file not found"])
+            if not any(target.is_relative_to(root) for root in roots):
+                raise ShaderError([f"{here}: #include \"{m.group(1)}\": outside the shader's folder, glpipe's shaders "
+                                   "and the include paths: expected a file there (add its folder with --include-path)"])
             if target in stack or target == p:
                 chain = " -> ".join(display_path(s) for s in (*stack, p, target))
                 raise ShaderError([f"{here}: #include cycle: {chain}"])
             emit(target, (*stack, p), here)
             out.append(f"#line {number + 1} {src}")
 
+    # an #include may read inside the main file's folder tree, the include paths and glpipe's own
+    # shaders, nothing else: a shader from elsewhere cannot pull /etc/passwd into an error message
+    roots = [path.resolve().parent, *(Path(d).resolve() for d in search_dirs), shader_dir().resolve()]
     emit(path.resolve(), (), display_path(path))
     if epilogue:
         out.append(f"#line 1 {index_of(Path('<glpipe epilogue>'))}")
