@@ -436,10 +436,7 @@ def _diff(args) -> int:
 def _play_once(args) -> None:
     import datetime
 
-    from tqdm import tqdm
-
-    from .frame import write_png
-    from .playground import Playground, check_rate, parse_uniform, write_animation
+    from .playground import Playground, check_rate
 
     check_rate(args.frames, args.fps)
     try:
@@ -466,6 +463,16 @@ def _play_once(args) -> None:
     pg = Playground(args.shader, size=args.size, channels=[getattr(args, f"channel{k}") for k in range(4)],
                     buffers=buffers, gl=args.gl, pass_channels=binds, common=args.common, textures=args.tex,
                     include_paths=args.include_path, keep_alpha=args.keep_alpha, start_date=date, keys=args.key)
+    with pg:  # its GL objects released when done: --watch makes a new playground per save
+        _play_with(pg, args, mouse)
+
+
+def _play_with(pg, args, mouse) -> None:
+    from tqdm import tqdm
+
+    from .frame import write_png
+    from .playground import parse_uniform, write_animation
+
     for text in args.uniform:
         name, value = parse_uniform(text)
         pg.uniforms[name] = value

@@ -157,7 +157,7 @@ class Geometry:
     key: tuple | None = None
 
 
-FULL_SCREEN = Geometry({}, None, "triangles", 3, ("full screen",))
+FULL_SCREEN = Geometry({}, None, "triangles", 3)
 
 
 @dataclass(frozen=True, eq=False)

@@ -35,6 +35,36 @@ import numpy as np
 
 from .errors import GlpipeError, ShaderError
 
+class _Recording:
+    """A moderngl context that remembers the GL objects made through it, to release them."""
+
+    FACTORIES = ("program", "texture", "texture3d", "texture_cube", "framebuffer", "renderbuffer",
+                 "depth_renderbuffer", "buffer", "vertex_array", "sampler", "query")
+
+    def __init__(self, ctx):
+        object.__setattr__(self, "_ctx", ctx)
+        object.__setattr__(self, "_made", [])
+
+    def __getattr__(self, name):
+        value = getattr(self._ctx, name)
+        if name in self.FACTORIES:
+            def make(*args, **kwargs):
+                obj = value(*args, **kwargs)
+                self._made.append(obj)
+                return obj
+            return make
+        return value
+
+    def __setattr__(self, name, value):
+        setattr(self._ctx, name, value)
+
+    def release_made(self) -> None:
+        while self._made:
+            obj = self._made.pop()
+            if hasattr(obj, "release"):
+                obj.release()
+
+
 BUFFERS = ("A", "B", "C", "D")
 PIECE = 64           # pixels per side of the square a large pass is timed with (Playground._draw_in_pieces)
 CALL_SECONDS = 0.25  # the longest a piece of a pass should take: Ctrl-C waits for it
@@ -628,7 +658,7 @@ class Playground:
         from .gpu.context import gl_context
 
         self.context = gl_context(gl)
-        self.ctx = self.context.ctx
+        self.ctx = _Recording(self.context.ctx)  # every GL object made through it is released by close()
         self.size = tuple(int(v) for v in size)
         if max(self.size) > self.context.max_size or min(self.size) <= 0:
             raise GlpipeError(f"size {self.size[0]}x{self.size[1]}: expected 1..{self.context.max_size} pixels per side")
@@ -934,6 +964,16 @@ class Playground:
 
             return Image.fromarray(image)
         return image
+
+    def close(self) -> None:
+        """Release every GL object this playground made (``play --watch`` makes a new one per save)."""
+        self.ctx.release_made()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
 
     def _draw_in_pieces(self, vao) -> None:
         """The full-screen triangle, drawn under the scissor in pieces that each take at most about

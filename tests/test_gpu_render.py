@@ -281,3 +281,35 @@ def test_texture_past_the_gpus_limit_is_refused(gl, monkeypatch):
     with GpuRenderer(gl) as renderer, pytest.raises(glpipe.ContextError) as caught:
         renderer.render(scene)
     assert "GL_MAX_TEXTURE_SIZE of 64" in str(caught.value) and "\n" not in str(caught.value)
+
+
+def test_a_dead_meshs_vertex_arrays_are_released(gl):
+    """A new mesh every frame (an animation): each one's GL buffers go when the mesh does."""
+    import dataclasses
+    import gc
+
+    from glpipe import meshes, plan as planning
+    from glpipe.gpu.renderer import GpuRenderer
+
+    scene = glpipe.load_scene(SCENES / "phong_sphere.toml").with_size((24, 24))
+    base = planning.plan(scene)
+    with GpuRenderer(gl) as renderer:
+        renderer.render(scene)
+        before = len(renderer.resources)
+        made = []
+        for frame in range(5):
+            mesh = meshes.icosphere(1, radius=0.5 + 0.1 * frame)
+            attributes, faces = mesh.program_inputs(False)
+            geometry = planning.Geometry(attributes, faces, "triangles", len(attributes["a_position"]), (mesh, False, False))
+            passes = tuple(dataclasses.replace(p, draws=tuple(dataclasses.replace(d, geometry=geometry) for d in p.draws))
+                           if p.name == "opaque" else p for p in base.passes)
+            frame_image = renderer.execute(dataclasses.replace(base, passes=passes))
+            made.append(frame_image.coverage.sum())
+            vao = [k for k in renderer.resources.values() if k[0] == "vao" and k[1] == id(mesh)]
+            objects = [o for k in vao for o in renderer.resources.objects(k)]
+            del mesh, geometry, passes, attributes, faces
+            gc.collect()
+            renderer.resources.trim()
+            assert all(type(o.mglo).__name__ == "InvalidObject" for o in objects) and objects
+        assert len(renderer.resources) == before
+        assert made == sorted(made) and made[0] < made[-1]  # each frame drew its own, growing sphere

@@ -246,9 +246,10 @@ class GpuRenderer:
         return self.resources.get(("program", description), make)
 
     def vertex_array(self, geometry, description):
-        """The VAO binding a geometry's arrays to one program (uploaded once per geometry key)."""
-        identity = geometry.key if geometry.key is not None else geometry
-        key = ("vao", identity, description)
+        """The VAO binding a geometry's arrays to one program (uploaded once per geometry key: a
+        mesh's arrays once, whatever plans draw them; dropped when the mesh is)."""
+        owner, *rest = geometry.key if geometry.key is not None else (geometry,)
+        key = ("vao", id(owner), *rest, description)
 
         def make():
             program, _ = self.program(description)
@@ -264,7 +265,7 @@ class GpuRenderer:
             nbytes = sum(b.size for b in buffers.values()) + (index.size if index is not None else 0)
             return vao, objects, nbytes, [("program", description)]
 
-        return self.resources.get(key, make)
+        return self.resources.get(key, make, owner)
 
     def texture(self, source, kind: str, inputs: dict, rendered: dict):
         """The GL texture of a binding's source."""

@@ -3,12 +3,16 @@
 Every program, vertex array, texture, sampler and framebuffer the GPU executor makes is an entry
 keyed by what it was made from (a plan's Program, a mesh, a texture image, a sampler state, a
 size). The least recently used entries are released (their GL objects deleted) once the cache
-holds more than ``max_entries`` or ``max_bytes``; entries used by the render in progress are
-kept until it ends (``trim`` runs between renders). An entry made from another (a vertex array
-from a program) is released with it.
+holds more than ``max_entries`` or ``max_bytes``, or more entries of one kind than
+``kind_limits`` allows (framebuffers: a sweep over sizes keeps only the last few); entries used by
+the render in progress are kept until it ends (``trim`` runs between renders). An entry made from
+another (a vertex array from a program) is released with it. An entry made for an object (a
+mesh's vertex arrays) is dropped when that object dies, and its GL objects are released at the
+next ``trim``: an animation that makes a new mesh every frame stays flat.
 """
 from __future__ import annotations
 
+import weakref
 from collections import OrderedDict
 
 
@@ -19,12 +23,18 @@ class Entry:
         self.value, self.objects, self.nbytes, self.depends = value, objects, nbytes, depends
 
 
+# entries of these kinds (a key's first item) kept at most, whatever the other bounds allow
+KIND_LIMITS = {"target": 4, "peel": 2, "winding": 2, "rendered cube": 8}
+
+
 class ResourceCache:
-    def __init__(self, max_entries: int = 512, max_bytes: int = 256 << 20):
+    def __init__(self, max_entries: int = 512, max_bytes: int = 256 << 20, kind_limits: dict | None = None):
         self.max_entries = max_entries
         self.max_bytes = max_bytes
+        self.kind_limits = dict(KIND_LIMITS if kind_limits is None else kind_limits)
         self._entries: OrderedDict = OrderedDict()
         self._in_use: set = set()
+        self._orphans: list = []  # entries whose object died: their GL objects wait for trim()
         self.nbytes = 0
 
     def __len__(self) -> int:
@@ -41,21 +51,43 @@ class ResourceCache:
         """The GL objects of ``key``'s entry (released with it)."""
         return self._entries[key].objects
 
-    def get(self, key, make):
-        """The value for ``key``; ``make()`` -> (value, gl_objects, nbytes, depends) on a miss."""
+    def get(self, key, make, owner=None):
+        """The value for ``key``; ``make()`` -> (value, gl_objects, nbytes, depends) on a miss.
+        ``owner``: the object the entry is made for (its key holds only its id): the entry goes
+        when the object does."""
         entry = self._entries.get(key)
         if entry is None:
             value, objects, nbytes, depends = make()
             entry = self._entries[key] = Entry(value, tuple(objects), int(nbytes), tuple(depends))
             self.nbytes += entry.nbytes
+            if owner is not None:
+                weakref.finalize(owner, self._orphan, weakref.ref(self), key)
         else:
             self._entries.move_to_end(key)
         self._in_use.add(key)
         return entry.value
 
+    @staticmethod
+    def _orphan(cache_ref, key) -> None:
+        # called when the owner dies, possibly on another thread: no GL call here, and the key
+        # (an id) is out of the table at once, so a new object with the same id misses
+        cache = cache_ref()
+        if cache is not None:
+            entry = cache._entries.pop(key, None)
+            if entry is not None:
+                cache.nbytes -= entry.nbytes
+                cache._orphans.append(entry)
+
     def trim(self) -> None:
         """Release least recently used entries beyond the bounds; the render is over."""
         self._in_use.clear()
+        while self._orphans:
+            for obj in self._orphans.pop().objects:
+                obj.release()
+        for kind, limit in self.kind_limits.items():
+            keys = [k for k in self._entries if k[0] == kind]
+            for key in keys[:max(0, len(keys) - limit)]:  # least recently used first
+                self.release(key)
         while self._entries and (len(self._entries) > self.max_entries or self.nbytes > self.max_bytes):
             self.release(next(iter(self._entries)))
 
@@ -74,3 +106,4 @@ class ResourceCache:
         for key in list(self._entries):
             self.release(key)
         self._in_use.clear()
+        self.trim()
