@@ -16,12 +16,17 @@ from .errors import GlpipeError
 
 
 def _size(text: str) -> tuple[int, int]:
+    from .keys import MAX_SIZE
+
     try:
         w, h = (int(v) for v in text.lower().split("x"))
         if w <= 0 or h <= 0:
             raise ValueError
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected WxH with positive integers (e.g. 512x512), got {text!r}") from None
+    if max(w, h) > MAX_SIZE:
+        # the same limit as render.size: a CPU framebuffer past it would not fit in memory
+        raise argparse.ArgumentTypeError(f"expected at most {MAX_SIZE} pixels per side, got {text!r}")
     return (w, h)
 
 

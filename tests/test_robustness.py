@@ -545,3 +545,10 @@ def test_compare_composite_of_a_1x16384_scene_is_small(tmp_path):
     result = run_cli("compare", SPHERE, "--size", "1x16384", "-o", tmp_path / "c.png")
     assert result.returncode == 0, result.stderr
     assert Image.open(tmp_path / "c.png").size in [composite_size(1, 16384, k) for k in (5, 6, 7)]
+
+
+@pytest.mark.parametrize("size", ["16385x16", "16x99999"])
+def test_size_past_the_limit_is_refused(tmp_path, size):
+    result = run_cli("render", SPHERE, "--backend", "cpu", "--size", size, "-o", tmp_path / "x.png")
+    assert result.returncode == 2 and "at most 16384 pixels per side" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and list(tmp_path.iterdir()) == []
