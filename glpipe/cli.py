@@ -26,12 +26,19 @@ def _size(text: str) -> tuple[int, int]:
         raise argparse.ArgumentTypeError(f"expected WxH with positive integers (e.g. 512x512), got {text!r}") from None
     if max(w, h) > MAX_SIZE:
         # the same limit as render.size: a CPU framebuffer past it would not fit in memory
-        raise argparse.ArgumentTypeError(f"expected at most {MAX_SIZE} pixels per side, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected at most {MAX_SIZE} pixels per side (glpipe's size limit), got {text!r}")
     return (w, h)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors as one line (no usage block): exit 2, like every bad input."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="glpipe", description="The raster pipeline on OpenGL and in numpy, and the diff.")
+    parser = _Parser(prog="glpipe", description="The raster pipeline on OpenGL and in numpy, and the diff.")
     parser.add_argument("--debug", action="store_true", help="on an internal error, print the traceback to stderr")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
