@@ -30,6 +30,15 @@ def _size(text: str) -> tuple[int, int]:
     return (w, h)
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("glpipe")
+    except PackageNotFoundError:
+        return "(not installed)"
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with its errors as one line (no usage block): exit 2, like every bad input."""
 
@@ -39,15 +48,16 @@ class _Parser(argparse.ArgumentParser):
 
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="glpipe", description="The raster pipeline on OpenGL and in numpy, and the diff.")
+    parser.add_argument("--version", action="version", version=f"glpipe {_version()}")
     parser.add_argument("--debug", action="store_true", help="on an internal error, print the traceback to stderr")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     r = sub.add_parser("render", help="render a scene to PNG")
     r.add_argument("scene", help="scene TOML file (or the name of a shipped scene, e.g. showcase)")
-    r.add_argument("-o", "--output", required=True, help="PNG file to write")
+    r.add_argument("-o", "--output", required=True, help="image to write: .png, .jpg, .webp, .gif, .bmp or .tif")
     r.add_argument("--backend", choices=("gpu", "cpu"), default="gpu")
     r.add_argument("--size", type=_size, help="WxH, overrides the scene's render.size")
-    r.add_argument("--depth-out", help="also write the depth buffer as a (H, W) float32 .npy")
+    r.add_argument("--depth-out", help="also write the depth buffer: .npy (H, W) float32, .png 16-bit, .tif float32")
     r.add_argument("--gl", choices=("auto", "egl", "osmesa"), help="OpenGL context kind (default: GLPIPE_GL or auto)")
 
     c = sub.add_parser("compare", help="render scenes with both backends and compare colour and depth")
@@ -162,6 +172,9 @@ def _render(args) -> int:
     from .outputs import Outputs
     from .render import render
 
+    from .frame import check_suffixes
+
+    check_suffixes(args.output, args.depth_out)
     scene = _load_scene(args.scene)
     with Outputs() as out:
         for target in filter(None, (args.output, args.depth_out)):

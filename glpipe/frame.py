@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import os  # noqa: F401  (tests reach os.fdopen through this module to simulate a full disk)
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -33,17 +34,75 @@ class Frame:
         return self.depth < 1.0
 
     def save(self, path, depth_path=None, outputs: Outputs | None = None) -> None:
-        """Write the colour as PNG (and the depth as .npy): both whole, or neither.
+        """Write the colour in the format its suffix names (PNG, JPEG, WebP, GIF, BMP, TIFF) and
+        the depth as .npy (float32), .png (16-bit, window z times 65535) or .tif (float32):
+        both whole, or neither.
 
         ``outputs``: a transaction of the caller's to add both files to (committed by it).
         """
+        check_suffixes(path, depth_path)
         if outputs is None:
             with Outputs() as own:
                 return self.save(path, depth_path, own)
         outputs.check(path, depth_path)
-        outputs.write_bytes(path, encode_png(self.color))
+        outputs.write_bytes(path, encode_image(self.color, Path(path).suffix or ".png"))
         if depth_path is not None:
-            outputs.write(depth_path, lambda handle: np.save(handle, self.depth))
+            outputs.write_bytes(depth_path, encode_depth(self.depth, Path(depth_path).suffix or ".npy"))
+
+    def _repr_png_(self) -> bytes:
+        """The colour as PNG bytes: a notebook shows a Frame as its picture."""
+        return encode_png(self.color)
+
+
+# colour outputs by suffix (Pillow's format names); PNG is glpipe's own writer
+IMAGE_FORMATS = {".png": "PNG", ".apng": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG", ".webp": "WEBP", ".gif": "GIF",
+                 ".bmp": "BMP", ".tif": "TIFF", ".tiff": "TIFF"}
+DEPTH_FORMATS = (".npy", ".png", ".tif", ".tiff")
+
+
+def check_suffixes(path, depth_path=None) -> None:
+    """GlpipeError naming the file when its suffix is not a format glpipe writes (a name without
+    a suffix is PNG, or .npy for depth)."""
+    if path is not None and Path(path).suffix.lower() not in (*IMAGE_FORMATS, ""):
+        raise GlpipeError(f"{path}: expected an image suffix ({', '.join(IMAGE_FORMATS)})")
+    if depth_path is not None and Path(depth_path).suffix.lower() not in (*DEPTH_FORMATS, ""):
+        raise GlpipeError(f"{depth_path}: expected a depth file suffix ({', '.join(DEPTH_FORMATS)})")
+
+
+def encode_image(rgba: np.ndarray, suffix: str) -> bytes:
+    """(H, W, 4) uint8 as the bytes of the format ``suffix`` names (JPEG and BMP drop alpha)."""
+    import io
+
+    kind = IMAGE_FORMATS[suffix.lower()]
+    if kind == "PNG":
+        return encode_png(rgba)
+    from PIL import Image
+
+    image = Image.fromarray(np.ascontiguousarray(rgba))
+    if kind in ("JPEG", "BMP"):
+        image = image.convert("RGB")
+    buffer = io.BytesIO()
+    image.save(buffer, kind, **({"quality": 95} if kind == "JPEG" else {"lossless": True} if kind == "WEBP" else {}))
+    return buffer.getvalue()
+
+
+def encode_depth(depth: np.ndarray, suffix: str) -> bytes:
+    """(H, W) float32 depth as .npy, a 16-bit grey PNG (round(z * 65535)) or a float32 TIFF."""
+    import io
+
+    buffer = io.BytesIO()
+    suffix = suffix.lower()
+    if suffix == ".npy":
+        np.save(buffer, np.ascontiguousarray(depth, dtype=np.float32))
+        return buffer.getvalue()
+    from PIL import Image
+
+    if suffix == ".png":
+        levels = np.rint(np.clip(depth, 0.0, 1.0).astype(np.float64) * 65535).astype(np.uint16)
+        Image.fromarray(levels).save(buffer, "PNG")
+    else:
+        Image.fromarray(np.ascontiguousarray(depth, dtype=np.float32), mode="F").save(buffer, "TIFF")
+    return buffer.getvalue()
 
 
 # PNG colour types by channel count: grey, grey + alpha, RGB, RGBA (PNG spec 11.2.2)
@@ -85,9 +144,10 @@ def encode_png(image: np.ndarray) -> bytes:
 
 
 def write_png(path, rgba: np.ndarray, outputs: Outputs | None = None) -> None:
-    """(H, W, 3|4) uint8 image (or grey) to a PNG file, via a temporary file and a rename
-    (at ``outputs``' commit, when given)."""
-    data = encode_png(rgba)
+    """(H, W, 3|4) uint8 image (or grey) to a PNG file — or to the format another image suffix
+    names (.jpg, .webp, ...) — via a temporary file and a rename (at ``outputs``' commit)."""
+    suffix = Path(path).suffix.lower()
+    data = encode_png(rgba) if IMAGE_FORMATS.get(suffix, "PNG") == "PNG" else encode_image(rgba, suffix)
     if outputs is not None:
         outputs.write_bytes(path, data)
     else:
