@@ -58,6 +58,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--backend", choices=("gpu", "cpu"), default="gpu")
     r.add_argument("--size", type=_size, help="WxH, overrides the scene's render.size")
     r.add_argument("--depth-out", help="also write the depth buffer: .npy (H, W) float32, .png 16-bit, .tif float32")
+    r.add_argument("--ids-out", help="also write the object ids (object index + 1, 0 none): .npy uint32 or .png 16-bit")
     r.add_argument("--gl", choices=("auto", "egl", "osmesa"), help="OpenGL context kind (default: GLPIPE_GL or auto)")
 
     c = sub.add_parser("compare", help="render scenes with both backends and compare colour and depth")
@@ -174,14 +175,14 @@ def _render(args) -> int:
 
     from .frame import check_suffixes
 
-    check_suffixes(args.output, args.depth_out)
+    check_suffixes(args.output, args.depth_out, args.ids_out)
     scene = _load_scene(args.scene)
     with Outputs() as out:
-        for target in filter(None, (args.output, args.depth_out)):
+        for target in filter(None, (args.output, args.depth_out, args.ids_out)):
             out.folder(Path(target).parent)
-        out.check(args.output, args.depth_out)  # refused before the render, not after it
-        frame = render(scene, backend=args.backend, size=args.size, gl=args.gl)
-        frame.save(args.output, args.depth_out, out)
+        out.check(args.output, args.depth_out, args.ids_out)  # refused before the render, not after it
+        frame = render(scene, backend=args.backend, size=args.size, gl=args.gl, ids=args.ids_out is not None)
+        frame.save(args.output, args.depth_out, out, args.ids_out)
     return 0
 
 

@@ -18,11 +18,14 @@ class Frame:
     color : (H, W, 4) uint8    RGBA, row 0 is the TOP row of the image
     depth : (H, W) float32     GL window z in [0, 1] as stored in the depth buffer; 1.0 = background
     backend : str              "gpu" or "cpu"
+    ids : (H, W) uint32 or None  the opaque object each pixel shows, object index + 1 (0: none;
+                               transparent objects and 2D shapes leave it); rendered on request
     """
 
     color: np.ndarray
     depth: np.ndarray
     backend: str = ""
+    ids: np.ndarray | None = None
 
     @property
     def size(self) -> tuple[int, int]:
@@ -33,18 +36,23 @@ class Frame:
         """(H, W) bool: pixels that some fragment reached (depth below the cleared 1.0)."""
         return self.depth < 1.0
 
-    def save(self, path, depth_path=None, outputs: Outputs | None = None) -> None:
+    def save(self, path, depth_path=None, outputs: Outputs | None = None, ids_path=None) -> None:
         """Write the colour in the format its suffix names (PNG, JPEG, WebP, GIF, BMP, TIFF) and
         the depth as .npy (float32), .png (16-bit, window z times 65535) or .tif (float32):
         both whole, or neither.
 
-        ``outputs``: a transaction of the caller's to add both files to (committed by it).
+        ``outputs``: a transaction of the caller's to add the files to (committed by it).
+        ``ids_path``: the object ids (render with ids) as .npy (uint32) or a 16-bit .png.
         """
-        check_suffixes(path, depth_path)
+        check_suffixes(path, depth_path, ids_path)
         if outputs is None:
             with Outputs() as own:
-                return self.save(path, depth_path, own)
-        outputs.check(path, depth_path)
+                return self.save(path, depth_path, own, ids_path)
+        outputs.check(path, depth_path, ids_path)
+        if ids_path is not None:
+            if self.ids is None:
+                raise GlpipeError(f"{ids_path}: this frame was rendered without object ids (render(..., ids=True))")
+            outputs.write_bytes(ids_path, encode_ids(self.ids, Path(ids_path).suffix or ".npy"))
         outputs.write_bytes(path, encode_image(self.color, Path(path).suffix or ".png"))
         if depth_path is not None:
             outputs.write_bytes(depth_path, encode_depth(self.depth, Path(depth_path).suffix or ".npy"))
@@ -60,9 +68,14 @@ IMAGE_FORMATS = {".png": "PNG", ".apng": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG",
 DEPTH_FORMATS = (".npy", ".png", ".tif", ".tiff")
 
 
-def check_suffixes(path, depth_path=None) -> None:
+IDS_FORMATS = (".npy", ".png")
+
+
+def check_suffixes(path, depth_path=None, ids_path=None) -> None:
     """GlpipeError naming the file when its suffix is not a format glpipe writes (a name without
-    a suffix is PNG, or .npy for depth)."""
+    a suffix is PNG, or .npy for depth and ids)."""
+    if ids_path is not None and Path(ids_path).suffix.lower() not in (*IDS_FORMATS, ""):
+        raise GlpipeError(f"{ids_path}: expected an object-id file suffix ({', '.join(IDS_FORMATS)})")
     if path is not None and Path(path).suffix.lower() not in (*IMAGE_FORMATS, ""):
         raise GlpipeError(f"{path}: expected an image suffix ({', '.join(IMAGE_FORMATS)})")
     if depth_path is not None and Path(depth_path).suffix.lower() not in (*DEPTH_FORMATS, ""):
@@ -102,6 +115,22 @@ def encode_depth(depth: np.ndarray, suffix: str) -> bytes:
         Image.fromarray(levels).save(buffer, "PNG")
     else:
         Image.fromarray(np.ascontiguousarray(depth, dtype=np.float32), mode="F").save(buffer, "TIFF")
+    return buffer.getvalue()
+
+
+def encode_ids(ids: np.ndarray, suffix: str) -> bytes:
+    """(H, W) uint32 object ids as .npy, or as a 16-bit grey PNG (at most 65535 objects)."""
+    import io
+
+    buffer = io.BytesIO()
+    if suffix.lower() == ".npy":
+        np.save(buffer, np.ascontiguousarray(ids, dtype=np.uint32))
+        return buffer.getvalue()
+    if ids.max(initial=0) > 65535:
+        raise GlpipeError(f"object ids up to {int(ids.max())} do not fit a 16-bit PNG: expected .npy")
+    from PIL import Image
+
+    Image.fromarray(ids.astype(np.uint16)).save(buffer, "PNG")
     return buffer.getvalue()
 
 

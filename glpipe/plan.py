@@ -27,6 +27,7 @@ from .order import draw_order
 from .textures import load_texture
 
 FRAME = "frame"  # the target a plan's picture ends in
+IDS = "ids"      # the target of the object ids (plan(scene, ids=True))
 
 
 # --- fixed-function state, with OpenGL's initial values -------------------------------------
@@ -191,7 +192,8 @@ class Peel:
 @dataclass(frozen=True, eq=False)
 class Pass:
     """Draws into one target (``FRAME`` or an offscreen colour + depth target of ``size``), after
-    clearing it when ``clear_color`` / ``clear_depth`` are given."""
+    clearing it when ``clear_color`` / ``clear_depth`` are given. ``format``: the colour
+    attachment's, "rgba8" or "r32f" (the object ids)."""
 
     name: str
     target: str
@@ -200,6 +202,7 @@ class Pass:
     clear_color: tuple | None = None
     clear_depth: float | None = None
     peel: Peel | None = None
+    format: str = "rgba8"
 
 
 @dataclass(frozen=True, eq=False)
@@ -222,9 +225,29 @@ class Plan:
 
 
 # --- planning ----------------------------------------------------------------------------------
-def plan(scene) -> Plan:
-    """The scene's passes and draws (cached per scene value)."""
-    return _plan(scene)
+def plan(scene, ids: bool = False) -> Plan:
+    """The scene's passes and draws (cached per scene value). ``ids``: then an IDS pass, after
+    FRAME's: the opaque draws again, each writing its object's index + 1 (shaders/id.frag)."""
+    return _plan_with_ids(scene) if ids else _plan(scene)
+
+
+@functools.lru_cache(maxsize=16)
+def _plan_with_ids(scene) -> Plan:
+    base = _plan(scene)
+    draws = [d for p in base.passes if p.target == FRAME and p.name in ("opaque", "painter") for d in p.draws]
+    ids = tuple(replace(d, program=Program(d.program.vertex, "id.frag", d.program.defines), textures=(),
+                        uniforms={**{k: v for k, v in d.uniforms.items() if not _sampler_uniform(k)},
+                                  "u_id": np.int32(_object_index(d.label) + 1)}) for d in draws)
+    return Plan(base.size, (*base.passes, Pass("ids", IDS, base.size, ids, (0.0, 0.0, 0.0, 0.0), 1.0, format="r32f")))
+
+
+def _object_index(label: str) -> int:
+    """k of a draw labelled "objects[k]"."""
+    return int(label[label.index("[") + 1:label.index("]")])
+
+
+def _sampler_uniform(name: str) -> bool:
+    return name in TEXTURE_UNITS
 
 
 @functools.lru_cache(maxsize=16)

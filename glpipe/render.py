@@ -7,10 +7,12 @@ from .frame import Frame
 BACKENDS = ("gpu", "cpu")
 
 
-def render(scene, backend: str = "gpu", size=None, gl: str | None = None) -> Frame:
+def render(scene, backend: str = "gpu", size=None, gl: str | None = None, ids: bool = False) -> Frame:
     """Render ``scene`` (a Scene or a path) with ``backend``; ``size = (width, height)`` overrides.
 
     ``gl`` picks the GPU context kind ("auto", "egl", "osmesa"); the CPU backend ignores it.
+    ``ids``: the Frame's ``ids`` too, (H, W) uint32 object index + 1 of the opaque object at each
+    pixel (0: none).
     """
     from .scene import Scene, load_scene
 
@@ -21,9 +23,9 @@ def render(scene, backend: str = "gpu", size=None, gl: str | None = None) -> Fra
     if backend == "gpu":
         from .gpu.renderer import get_renderer
 
-        return get_renderer(gl).render(scene)
+        return get_renderer(gl).render(scene, ids)
     if backend == "cpu":
         from .cpu.pipeline import render_scene
 
-        return render_scene(scene)
+        return render_scene(scene, ids)
     raise GlpipeError(f"backend: expected one of {', '.join(BACKENDS)}, got {backend!r}")

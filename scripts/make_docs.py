@@ -73,6 +73,7 @@ def main():
     playground_sheet(DOCS / "playground.png")
     glpipe_cli = [sys.executable, "-m", "glpipe"]
     subprocess.run([*glpipe_cli, "compare", "scenes/showcase.toml", "--size", "384x216", "-o", str(DOCS / "compare_showcase.png")])
+    subprocess.run([*glpipe_cli, "compare", "scenes/validation/affine_floor_crop.toml", "-o", str(DOCS / "compare_affine_crop.png")])
     subprocess.run([*glpipe_cli, "compare", *sorted(map(str, Path("scenes").glob("*.toml"))), "--report", "out/report"])
     subprocess.run(["bash", "scripts/report_screenshot.sh", "out/report/index.html", str(DOCS / "report.png"), "1300x760"], check=True)
     print("docs/ updated")

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..environment import CubeMap
 from ..frame import Frame
-from ..plan import FRAME, PassInput, RenderedCube, plan
+from ..plan import FRAME, IDS, PassInput, RenderedCube, plan
 from ..spec import SKY
 from . import assembly, clipping, interpolation, raster, workers
 from .fragment_ops import PainterBuffer, VisibilityBuffer, blend, depth_test_no_write, resolve_abuffer
@@ -43,6 +43,7 @@ class DrawRecord:
     flat: dict                          # name -> (m, c) flat varyings (provoking vertex)
     first_primitive: int                # this draw's triangles are primitives first .. first + m - 1
     clipped: np.ndarray = None          # (m', 3, 3) window coordinates of every clipped triangle, culled ones too
+    object_id: int | None = None        # id.frag's u_id: the draw writes this id, not a colour
 
 
 def pack(varyings: dict, n: int):
@@ -87,7 +88,8 @@ def draw(state: GLState, item, uniforms: MeshUniforms, first_primitive: int, dep
     interpolants = interpolation.setup(tris.window, smooth[tris.index], clip[tris.index, :, 3],
                                        state.raster.perspective_correct)
     record = DrawRecord(shading, uniforms, tris, interpolants, layout,
-                        {name: flat[tris.index, s] for name, s in flat_layout.items()}, first_primitive, window)
+                        {name: flat[tris.index, s] for name, s in flat_layout.items()}, first_primitive, window,
+                        int(item.uniforms["u_id"]) if item.program.fragment == "id.frag" else None)
     width = size[0]
     # 6. rasterization (14.6) -> 7. depth interpolation (14.6.3) -> 8. depth test (17.3.4)
     depth_plane = raster.planes(tris.window, tris.window[..., 2:3])
@@ -127,6 +129,9 @@ def resolve(vis, records: list[DrawRecord], framebuffer: Framebuffer, witness=No
         mine = (primitives >= rec.first_primitive) & (primitives < rec.first_primitive + len(rec.triangles))
         if not mine.any():
             continue
+        if rec.object_id is not None:  # id.frag's twin: the object's id, nothing shaded
+            framebuffer.ids.reshape(-1)[pixels[mine]] = rec.object_id
+            continue
         px, py = pixels[mine] % width, pixels[mine] // width
         color[pixels[mine]] = float_to_unorm8(shade(rec, primitives[mine] - rec.first_primitive, px, py))
         if witness is not None:
@@ -134,9 +139,9 @@ def resolve(vis, records: list[DrawRecord], framebuffer: Framebuffer, witness=No
 
 
 # --- executing a plan ------------------------------------------------------------------------
-def render_scene(scene) -> Frame:
+def render_scene(scene, ids: bool = False) -> Frame:
     """Render a :class:`glpipe.Scene` with the reference pipeline; same contract as the GPU's."""
-    return execute(plan(scene))
+    return execute(plan(scene, ids))
 
 
 def execute(the_plan, evidence=None) -> Frame:
@@ -149,13 +154,16 @@ def execute(the_plan, evidence=None) -> Frame:
         if p.clear_color is not None or p.clear_depth is not None or p.target not in targets:
             targets[p.target] = Framebuffer.cleared(tuple(p.size), p.clear_color or (0.0, 0.0, 0.0, 0.0),
                                                     1.0 if p.clear_depth is None else p.clear_depth)
+            if p.format == "r32f":
+                targets[p.target].ids = np.zeros(tuple(p.size)[::-1], np.uint32)
         run_pass(p, targets[p.target], rendered, witness if p.target == FRAME else None)
         last_of_target = k + 1 == len(the_plan.passes) or the_plan.passes[k + 1].target != p.target
-        if last_of_target and p.target != FRAME:
+        if last_of_target and p.target not in (FRAME, IDS):
             rendered[p.target] = targets.pop(p.target).color
     framebuffer = targets[FRAME]
+    ids = targets[IDS].ids[::-1] if IDS in targets else None
     # GL's rows start at the bottom; a Frame's row 0 is the top of the picture
-    return Frame(framebuffer.color[::-1], fixed_to_depth(framebuffer.depth)[::-1], "cpu")
+    return Frame(framebuffer.color[::-1], fixed_to_depth(framebuffer.depth)[::-1], "cpu", ids)
 
 
 def run_pass(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | None = None) -> None:
@@ -168,7 +176,7 @@ def run_pass(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | Non
     first = 0
     for item in p.draws:
         kind = item.program.fragment
-        deferred = kind == "mesh.frag" and not item.state.blend.enabled and (
+        deferred = kind in ("mesh.frag", "id.frag") and not item.state.blend.enabled and (
             not item.state.depth.test or item.state.depth.write)
         if batch is not None and (not deferred or type(batch[0]) is not _buffer_kind(item)):
             resolve(batch[0], batch[1], framebuffer, witness)

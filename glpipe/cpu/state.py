@@ -51,6 +51,7 @@ class Framebuffer:
 
     color: np.ndarray
     depth: np.ndarray
+    ids: np.ndarray | None = None  # (H, W) uint32 object ids, for a target of the "r32f" format
 
     @classmethod
     def cleared(cls, size, clear_color, clear_depth=1.0) -> "Framebuffer":

@@ -16,7 +16,7 @@ import numpy as np
 from ..constants import glsl_defines
 from ..errors import ContextError
 from ..frame import Frame
-from ..plan import FRAME, Draw, Pass, PassInput, Plan, RenderedCube, SamplerState, plan
+from ..plan import FRAME, IDS, Draw, Pass, PassInput, Plan, RenderedCube, SamplerState, plan
 from ..textures import Texture
 from . import gl
 from .context import GLContext, gl_context
@@ -54,9 +54,9 @@ class GpuRenderer:
         self._uniform_bytes = weakref.WeakKeyDictionary()
 
     # --- executing a plan ----------------------------------------------------------------------
-    def render(self, scene) -> Frame:
-        """Draw ``scene`` and read colour and depth back (top row first)."""
-        return self.execute(plan(scene))
+    def render(self, scene, ids: bool = False) -> Frame:
+        """Draw ``scene`` and read colour and depth back (top row first); ``ids``: the object ids too."""
+        return self.execute(plan(scene, ids))
 
     def execute(self, the_plan: Plan) -> Frame:
         """Run every pass of ``the_plan``; the Frame holds its FRAME target.
@@ -72,8 +72,10 @@ class GpuRenderer:
             for k, p in enumerate(passes):
                 fbo = self._run_pass(p, rendered)
                 last_of_target = k + 1 == len(passes) or passes[k + 1].target != p.target
-                if last_of_target and p.target != FRAME:
+                if last_of_target and p.target not in (FRAME, IDS):
                     rendered[p.target] = fbo.read(components=4, alignment=1)
+                elif last_of_target and p.target == IDS:
+                    rendered[IDS] = np.frombuffer(fbo.read(components=1, alignment=1, dtype="f4"), np.float32)
             width, height = the_plan.size
             fbo = self.target(tuple(the_plan.size))
             color = np.frombuffer(fbo.read(components=4, alignment=1), dtype=np.uint8).reshape(height, width, 4)
@@ -84,11 +86,14 @@ class GpuRenderer:
             self.ctx.clear_samplers(0, 16)
             self.ctx.scissor = None
             self.resources.trim()
+        ids = rendered.get(IDS)
+        if ids is not None:
+            ids = ids.reshape(height, width)[::-1].astype(np.uint32)
         # GL's rows start at the bottom; a Frame's row 0 is the top of the picture
-        return Frame(color[::-1], depth[::-1], "gpu")
+        return Frame(color[::-1], depth[::-1], "gpu", ids)
 
     def _run_pass(self, p: Pass, rendered: dict):
-        fbo = self.target(tuple(p.size))
+        fbo = self.target(tuple(p.size), p.format)
         self._use(fbo, p.size)
         if p.clear_color is not None or p.clear_depth is not None:
             self.ctx.scissor = None
@@ -327,19 +332,23 @@ class GpuRenderer:
 
         return self.resources.get(("sampler", state), make)
 
-    def target(self, size: tuple[int, int]):
-        """A colour (RGBA8) + depth (24-bit) framebuffer of ``size``."""
+    def target(self, size: tuple[int, int], format: str = "rgba8"):
+        """A colour (RGBA8, or one float for "r32f") + depth (24-bit) framebuffer of ``size``."""
         def make():
             limit = self.context.max_size
             if max(size) > limit:
                 raise ContextError(
                     f"size {size[0]}x{size[1]} exceeds this OpenGL's limit of {limit} pixels per side "
                     f"(GL_MAX_RENDERBUFFER_SIZE / GL_MAX_VIEWPORT_DIMS)")
-            color, depth = self.ctx.renderbuffer(size, 4), self.ctx.depth_renderbuffer(size)
+            if format == "r32f":
+                color = self.ctx.renderbuffer(size, 1, dtype="f4")
+            else:
+                color = self.ctx.renderbuffer(size, 4)
+            depth = self.ctx.depth_renderbuffer(size)
             fbo = self.ctx.framebuffer([color], depth)
             return fbo, [fbo, color, depth], size[0] * size[1] * 8, ()
 
-        return self.resources.get(("target", tuple(size)), make)
+        return self.resources.get(("target", tuple(size)) if format == "rgba8" else ("target", tuple(size), format), make)
 
 
 _UNSET = object()
