@@ -55,6 +55,8 @@ class Witness:
                 continue
             clipped = (edges[mine] - base) // 3
             tris = record.triangles
+            if not len(tris):  # every triangle culled: no fragment to offer
+                continue
             local = np.searchsorted(tris.index, clipped)
             drawn = (local < len(tris)) & (tris.index[np.minimum(local, len(tris) - 1)] == clipped)
             mine, local = mine[drawn], local[drawn]
