@@ -93,14 +93,32 @@ def object_matrices(obj, view: np.ndarray, projection: np.ndarray):
 
 
 def sky_matrix(camera, size) -> np.ndarray:
-    """(4, 4) float32 inverse of projection @ view-without-translation: NDC to world directions.
+    """(4, 4) float32: NDC ``(x_ndc, y_ndc, 1, 1)`` to a point whose xyz / w lies along the world
+    view ray through that pixel, as ``inverse(projection @ view-without-translation)`` maps it
+    (the far-plane point; the sky shader passes z = w = 1 and uses only the direction).
 
-    ``M @ (x_ndc, y_ndc, 1, 1)`` is a point whose xyz / w is the view ray through that pixel.
+    Built from the camera's numbers rather than by inverting the projection: that inverse's w is
+    (f + n) / 2fn - (f - n) / 2fn = 1 / f, two nearly equal terms that cancel to 0 in float32 once
+    far / near passes about 1e7 (and in float64 past 1e16), which made the sky black or flat. Here
+    w is 1 and xyz is scaled into [-1, 1]: the same direction, no cancellation.
     """
-    view, projection = camera_matrices(camera, size)
-    rotation = view.copy()
-    rotation[:3, 3] = 0.0
-    return np.linalg.inv(projection @ rotation).astype(np.float32)
+    width, height = size
+    aspect = width / height
+    view = view_matrix(camera.eye, camera.target, camera.up)
+    if camera.projection == "orthographic":
+        # the exact inverse's far-plane point (x w/2, y h/2, -far): parallel rays would all be -z,
+        # but the sky has always looked up this point, and far / (h/2) keeps it close to -z
+        sx, sy, sz = camera.ortho_height / 2.0 * aspect, camera.ortho_height / 2.0, camera.far
+    else:
+        # the far-plane point divided by far: (x tan(fov/2) aspect, y tan(fov/2), -1)
+        t = math.tan(math.radians(camera.fov_y) / 2.0)
+        sx, sy, sz = t * aspect, t, 1.0
+    scale = max(sx, sy, sz)
+    eye_from_ndc = np.zeros((4, 4))
+    eye_from_ndc[0, 0], eye_from_ndc[1, 1], eye_from_ndc[2, 3], eye_from_ndc[3, 3] = sx / scale, sy / scale, -sz / scale, 1.0
+    world_from_eye = np.eye(4)
+    world_from_eye[:3, :3] = view[:3, :3].T  # the look-at rotation is orthonormal: its inverse is its transpose
+    return (world_from_eye @ eye_from_ndc).astype(np.float32)
 
 
 def object_centre(obj) -> np.ndarray:

@@ -48,6 +48,13 @@ MAX_EXPRESSION_LENGTH = 1000   # characters
 MAX_EXPRESSION_DEPTH = 100     # nested operations and calls
 MAX_NUMBER_LENGTH = 32         # characters of one number literal in an expression
 MAX_TOML_DEPTH = 32            # nested arrays and inline tables in a scene file
+# the transforms are float32 on both backends: narrower views magnify its rounding (2^-24 of the
+# coordinates) past a pixel, and the two disagree (1e-7 degrees, 1e-9 units: the CPU drew nothing,
+# the GPU filled the view)
+MIN_FOV_Y = 0.01               # degrees: 1 / tan(fov_y / 2) at most 1.1e4
+MIN_ORTHO_HEIGHT = 1e-3        # world units: 2 / ortho_height at most 2e3
+MAX_ORTHO_HEIGHT = 1e30        # 2 / ortho_height stays a normal float32
+MIN_ATTENUATION_KC = 1e-6      # kc of the "gl" attenuation: 1 / kc at most 1e6 (a lit colour stays finite)
 
 
 def max_lights() -> int:
@@ -156,13 +163,18 @@ ROWS: tuple[Key, ...] = tuple([
         ("eye", "vec3", (0.0, 0.0, 3.0), "where the camera is (world space)"),
         ("target", "vec3", (0.0, 0.0, 0.0), "the point it looks at; different from eye"),
         ("up", "vec3", (0.0, 1.0, 0.0), "which way is up on the image; non-zero, not parallel to target - eye"),
-        ("fov_y", "float", 45.0, "vertical field of view in degrees (perspective)",
-         dict(low=0.0, high=180.0, open=True)),
+        ("fov_y", "float", 45.0, "vertical field of view in degrees (perspective); narrower than "
+                                 f"{MIN_FOV_Y:g}, float32's rounding of the transformed positions (2^-24 of "
+                                 "their size, times 1 / tan(fov_y / 2)) passes a tenth of a pixel at 256 px",
+         dict(low=MIN_FOV_Y, high=180.0, open=True)),
         ("near", "float", 0.1, "distance of the near clipping plane", dict(low=0.0, open=True)),
         ("far", "float", 100.0, "distance of the far clipping plane; greater than near", dict(low=0.0, open=True)),
         ("projection", "choice", "perspective", "perspective or orthographic projection", dict(choices=PROJECTIONS)),
-        ("ortho_height", "float", 2.0, "world units the orthographic view spans vertically",
-         dict(low=0.0, open=True)),
+        ("ortho_height", "float", 2.0, "world units the orthographic view spans vertically; below "
+                                       f"{MIN_ORTHO_HEIGHT:g}, float32's rounding of positions a few units "
+                                       "from the origin (times 2 / ortho_height) passes a tenth of a pixel at "
+                                       f"256 px; above {MAX_ORTHO_HEIGHT:g}, 2 / ortho_height leaves float32's range",
+         dict(low=MIN_ORTHO_HEIGHT, high=MAX_ORTHO_HEIGHT)),
     ),
     *_rows(
         "lighting",
@@ -170,7 +182,11 @@ ROWS: tuple[Key, ...] = tuple([
         ("attenuation", "choice", "none", "point lights: none 1; inverse_square 1/d^2; seed 1/d^2 with d light to "
                                           "surface to viewer; gl 1/(kc + kl d + kq d^2)",
          dict(choices=ATTENUATION_MODES)),
-        ("attenuation_coefficients", "vec3", (1.0, 0.0, 0.0), 'kc, kl, kq of `attenuation = "gl"`'),
+        ("attenuation_coefficients", "vec3", (1.0, 0.0, 0.0), 'kc, kl, kq of `attenuation = "gl"`; kc at least '
+                                                               f'{MIN_ATTENUATION_KC:g}: kc + kl d + kq d^2 must be '
+                                                               'positive at every distance, the light\'s own position '
+                                                               '(d = 0) included, and 1 / kc a finite float32',
+         dict(low=0.0)),
         ("specular", "choice", "phong", "phong: (R.V)^n; blinn: (N.H)^n", dict(choices=SPECULAR_MODELS)),
     ),
     Key("lights", "tables", None, "the [[lights]] tables, at most glpipe.constants.MAX_LIGHTS; none at all: one "
@@ -330,7 +346,9 @@ def _toml(value) -> str:
 
 
 def _number(value) -> str:
-    return str(int(value)) if float(value).is_integer() else repr(value)
+    if float(value).is_integer() and abs(value) < 1e15:
+        return str(int(value))
+    return f"{value:g}" if abs(value) >= 1e15 else repr(value)
 
 
 def allowed_text(r: Key) -> str:

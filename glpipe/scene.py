@@ -258,6 +258,13 @@ def parse_scene(text: str, path: Path | str = "<scene>") -> Scene:
     # no [[lights]] at all gets one default light; an explicit `lights = []` means none
     lights = tuple(_read_light(t) for t in light_tables) if "lights" in data else DEFAULT_LIGHTS
     objects = tuple(_read_object(t, render, environment) for t in root.array_of_tables("objects"))
+    if render.hidden_surface == "bsp":
+        from .painter import MAX_TRIANGLES
+
+        total = sum(len(obj.load_mesh().faces) for obj in objects)
+        if total > MAX_TRIANGLES:
+            raise SceneError(f"{ctx.where('render.hidden_surface')}: render.hidden_surface: expected at most "
+                             f"{MAX_TRIANGLES} triangles in all for \"bsp\" (the tree is built in Python), got {total}")
     compare = _read_compare(root.table("compare"))
     shapes = tuple(_read_shape(t, render) for t in root.array_of_tables("shapes"))
     clip = _read_clip(root.table("clip"))
@@ -443,6 +450,12 @@ def _norm(v) -> float:
 
 def _read_lighting(t: "_Table") -> Lighting:
     lt = Lighting(**t.read_all())
+    # 1 / (kc + kl d + kq d^2) with kl, kq >= 0 (the row's range) is finite everywhere when kc is
+    # positive; kc = 0 divides by zero at the light itself and gave NaN (GPU black, CPU white)
+    if lt.attenuation_coefficients[0] < keys.MIN_ATTENUATION_KC:
+        t.fail("attenuation_coefficients", f"kc, kl, kq with kc >= {keys.MIN_ATTENUATION_KC:g} and kl, kq >= 0 "
+                                           "(kc + kl d + kq d^2 positive at every distance d >= 0)",
+               list(lt.attenuation_coefficients))
     t.finish()
     return lt
 
@@ -538,6 +551,15 @@ def _read_object(t: "_Table", render: RenderSettings, environment: "Environment"
     if any(s == 0 for s in scale):
         t.fail("scale", "non-zero scale factors", scale)
     shading = t.read("shading")
+    material_table = t.table("material")
+    material = _read_material(material_table, shading or render.shading, environment)
+    if render.hidden_surface == "bsp":
+        # refused here, where the line is known, rather than when the painter meets it
+        for key, bad in (("opacity", material.transparent), ("bump_map", material.bump_map is not None)):
+            if bad:
+                material_table.fail(key, 'no transparency and no bump map with render.hidden_surface = "bsp" (the '
+                                         "painter's algorithm draws opaque objects; these need the z-buffer mode)",
+                                    material_table.data[key])
     obj = SceneObject(
         mesh=mesh,
         params=params,
@@ -546,7 +568,7 @@ def _read_object(t: "_Table", render: RenderSettings, environment: "Environment"
         rotate=t.read("rotate"),
         scale=scale,
         shading=shading,
-        material=_read_material(t.table("material"), shading or render.shading, environment),
+        material=material,
     )
     t.finish()
     return obj

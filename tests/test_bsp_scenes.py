@@ -38,10 +38,10 @@ def test_the_order_is_what_hides_surfaces(backend, monkeypatch):
 
 
 def test_bsp_mode_limits(tmp_path):
+    """Refused when the scene is loaded, naming the key and its line (not when it is rendered)."""
     text = '[render]\nhidden_surface = "bsp"\n[[objects]]\nmesh = "box"\n[objects.material]\nopacity = 0.5\n'
-    scene = scene_from(text)
-    with pytest.raises(glpipe.SceneError, match="opaque objects"):
-        glpipe.render(scene, backend="cpu")
-    big = scene_from('[render]\nhidden_surface = "bsp"\n[[objects]]\nmesh = "icosphere"\nparams = { subdivisions = 5 }\n')
+    with pytest.raises(glpipe.SceneError, match="opaque objects") as caught:
+        scene_from(text)
+    assert "inline.toml:6: objects[0].material.opacity" in str(caught.value)
     with pytest.raises(glpipe.SceneError, match="at most 4000 triangles"):
-        glpipe.render(big, backend="gpu")
+        scene_from('[render]\nhidden_surface = "bsp"\n[[objects]]\nmesh = "icosphere"\nparams = { subdivisions = 5 }\n')

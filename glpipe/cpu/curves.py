@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..expressions import Expression
-from ..shapes import explicit_points, parametric_points
+from ..shapes import explicit_columns, parametric_points
 
 
 def _from_pixels(px, py, view, size):
@@ -28,15 +28,17 @@ def _mark(mask, px, py):
 def explicit(f: Expression, view, size) -> np.ndarray:
     """y = f(x) without gaps: each pixel column is filled between the curve's heights at the
     column's two edges, so where the curve is steep it steps along its local major axis, as a
-    line does, and where it is gentle it takes one pixel per column."""
+    line does, and where it is gentle it takes one pixel per column. A column where the curve
+    breaks (not finite, or a pole inside: glpipe.shapes.explicit_columns) is left empty."""
     width, height = size
     mask = np.zeros((height, width), dtype=bool)
-    y_px = explicit_points(f, view, size)[:, 1]
-    for i in range(width):
-        a, b = y_px[i], y_px[i + 1]
-        if not (np.isfinite(a) and np.isfinite(b)):
-            continue
-        j0, j1 = max(int(np.floor(min(a, b))), 0), min(int(np.floor(max(a, b))), height - 1)
+    y_px, broken = explicit_columns(f, view, size)
+    for i in np.flatnonzero(~broken):
+        low, high = sorted((y_px[i], y_px[i + 1]))
+        # the rows the heights [low, high) cross: a height exactly on a row's lower edge belongs
+        # to the next column, whose range starts there (GL's line rule draws it once, there too)
+        top = np.floor(high) if high == low else np.ceil(high) - 1
+        j0, j1 = max(int(np.floor(low)), 0), min(int(top), height - 1)
         if j0 <= j1:
             mask[j0:j1 + 1, i] = True
     return mask

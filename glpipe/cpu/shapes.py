@@ -27,14 +27,16 @@ def shape_mask(shape, size, clip=None) -> np.ndarray:
         points = [tuple(int(v) for v in p) for p in shape.points]
         for a, b in zip(points[:-1], points[1:]):
             if window is not None:
-                # Cohen-Sutherland against the window's pixels, then the ends back on whole pixels
+                # Cohen-Sutherland decides whether the segment can touch the window (grown by a
+                # pixel: the line's pixels lie up to half a pixel off the segment). The clipped
+                # ends are not redrawn from: rounded back onto whole pixels they start a different
+                # line, up to tens of pixels off the unclipped one. GL clips by the scissor, which
+                # keeps the unclipped line's own pixels inside the window, and so does this.
                 xmin, ymin, xmax, ymax = window
-                kept = clip2d.cohen_sutherland(a, b, (xmin, ymin, xmax - 1, ymax - 1))
-                if kept is None:
+                if clip2d.cohen_sutherland(a, b, (xmin - 1, ymin - 1, xmax, ymax)) is None:
                     continue
-                a, b = (tuple(int(np.floor(v + 0.5)) for v in p) for p in kept)
             mask |= lines.plot(draw(*a, *b), size)
-        return mask
+        return mask & window_mask(window, size)
     if shape.type == "polygon":
         points = [tuple(map(float, p)) for p in shape.points]
         if window is not None:
@@ -57,14 +59,16 @@ def shape_mask(shape, size, clip=None) -> np.ndarray:
     return mask & window_mask(window, size)
 
 
-def draw_shape(shape, color: np.ndarray, size, clip=None) -> None:
-    """Draw one shape over ``color`` ((H, W, 4) uint8, GL row order), no depth test."""
+def draw_shape(shape, color: np.ndarray, size, clip=None) -> np.ndarray:
+    """Draw one shape over ``color`` ((H, W, 4) uint8, GL row order), no depth test; returns the
+    (H, W) bool mask of the pixels it set."""
     if shape.type == "partition":
         # the seed's partition of the plane: F > 0, F < 0 and the curve F = 0 between them
         part = curves.partition(parse(shape.expression, allowed=("x", "y")), shape.view, size)
         inside = window_mask(clip.window if clip is not None else None, size)
         for value, rgba in ((1, shape.positive_color), (-1, shape.negative_color), (0, shape.color)):
             color[(part == value) & inside] = float_to_unorm8(np.asarray(rgba, dtype=np.float32))
-        return
+        return inside
     mask = shape_mask(shape, size, clip)
     color[mask] = float_to_unorm8(np.asarray(shape.color, dtype=np.float32))
+    return mask
