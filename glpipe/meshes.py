@@ -76,7 +76,8 @@ class Mesh:
         # where the UVs give no direction, any unit vector perpendicular to the normal
         fallback = np.cross(n, np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]]))
         t = np.where(length[:, None] > 1e-12, t / np.where(length > 0, length, 1)[:, None], fallback)
-        t /= np.linalg.norm(t, axis=1, keepdims=True)
+        with np.errstate(invalid="ignore", divide="ignore"):  # a zero normal has no tangent plane: NaN
+            t /= np.linalg.norm(t, axis=1, keepdims=True)
         w = np.where(np.einsum("ij,ij->i", np.cross(n, t), b) < 0, -1.0, 1.0)
         return np.concatenate([t, w[:, None]], axis=1).astype(np.float32)
 

@@ -448,8 +448,16 @@ def _shape_draws(scene) -> list:
             else:
                 samples = parametric_points(parse(shape.expression_x, allowed=("t",)), parse(shape.expression_y, allowed=("t",)),
                                             shape.t_range, shape.view, scene.size)
-            samples = np.ascontiguousarray(samples[np.isfinite(samples).all(axis=1)], dtype=np.float32)
-            geometry = Geometry({"a_pixel": samples}, None, "line_strip", len(samples))
+            finite = np.isfinite(samples).all(axis=1)
+            if finite.all():
+                samples = np.ascontiguousarray(samples, dtype=np.float32)
+                geometry = Geometry({"a_pixel": samples}, None, "line_strip", len(samples))
+            else:
+                # a gap where the curve is undefined (NaN, a pole): the segments between
+                # consecutive defined samples only, never one across the gap
+                pairs = finite[:-1] & finite[1:]
+                vertices = np.stack([samples[:-1][pairs], samples[1:][pairs]], axis=1).reshape(-1, 2)
+                geometry = Geometry({"a_pixel": np.ascontiguousarray(vertices, np.float32)}, None, "lines", len(vertices))
         elif shape.type == "polygon" and not is_simple(points):
             fan = np.ascontiguousarray(points[triangulate_fan(points)].reshape(-1, 2), dtype=np.float32)
             count = Draw(Program("shape.vert", "winding.frag"), Geometry({"a_pixel": fan}, None, "triangles", len(fan)),

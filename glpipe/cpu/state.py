@@ -67,7 +67,9 @@ def float_to_unorm8(c: np.ndarray) -> np.ndarray:
 
     The spec leaves exact halves open; the float32 product is rounded half to even, as llvmpipe
     does (measured: every (k + 1/2) / 255 goes to the even neighbour)."""
-    return np.rint(np.clip(c, 0.0, 1.0).astype(np.float32) * np.float32(255.0)).astype(np.uint8)
+    # a NaN colour (a zero normal's lighting, undefined in GLSL) is written as 0, without a warning
+    c = np.nan_to_num(np.asarray(c, dtype=np.float32), nan=0.0)
+    return np.rint(np.clip(c, 0.0, 1.0) * np.float32(255.0)).astype(np.uint8)
 
 
 DEPTH_MAX = (1 << DEPTH_BITS) - 1

@@ -196,7 +196,8 @@ def sample(sampler: Sampler, st: np.ndarray, lod: np.ndarray | None = None) -> n
     # the two levels around lambda (spec 8.14.3)
     top = len(texture.levels) - 1
     # lambda in fixed point with LOD_FRACTION_BITS fractional bits, truncated, clamped to the levels
-    lod = np.nan_to_num(lod.astype(np.float64), nan=0.0)  # NaN coordinates sample level 0, not a wild index
+    # NaN coordinates sample level 0, not a wild index; infinite lambdas the last level
+    lod = np.clip(np.nan_to_num(lod.astype(np.float64), nan=0.0), 0.0, top + 1.0)
     fixed = np.clip(np.floor(lod * (1 << LOD_FRACTION_BITS)), 0, top << LOD_FRACTION_BITS).astype(np.int64)
     d0 = fixed >> LOD_FRACTION_BITS
     weight = ((fixed & ((1 << LOD_FRACTION_BITS) - 1)) << (WEIGHT_BITS - LOD_FRACTION_BITS)).astype(np.int32)
