@@ -322,6 +322,43 @@ def load_mesh(name: str, params: tuple = (), path: Path | None = None) -> Mesh:
     return load_mesh_file(path)
 
 
+def mesh_from_object(value, where: str) -> Mesh:
+    """A glpipe Mesh from Python data: a trimesh.Trimesh or trimesh.Scene (merged in world space;
+    its UVs kept), or a dict of arrays: positions (n, 3), faces (m, 3) and optionally uvs (n, 2)
+    and normals (n, 3). SceneError naming ``where`` for anything else."""
+    if isinstance(value, Mesh):
+        return value
+    if isinstance(value, dict):
+        unknown = set(value) - {"positions", "faces", "uvs", "normals"}
+        if "positions" not in value or unknown:
+            raise SceneError(f"{where}: expected a dict of arrays positions (n, 3), faces (m, 3) and optionally uvs, "
+                             f"normals; got keys {sorted(value)}")
+        try:
+            positions = np.asarray(value["positions"], dtype=np.float64).reshape(-1, 3)
+            faces = None if value.get("faces") is None else np.asarray(value["faces"], dtype=np.int64).reshape(-1, 3)
+            mesh = triangles(positions, faces, value.get("uvs"))
+        except (ValueError, TypeError, IndexError) as exc:
+            raise SceneError(f"{where}: expected positions (n, 3) and faces (m, 3) of indices into them: {exc}") from None
+        if value.get("normals") is not None:
+            mesh = _make(mesh.positions, np.asarray(value["normals"], np.float64).reshape(-1, 3), mesh.uvs, mesh.faces,
+                         orient=False)
+        if not np.isfinite(mesh.positions).all() or not len(mesh.faces):
+            raise SceneError(f"{where}: expected finite positions and at least one triangle")
+        return mesh
+    module = type(value).__module__
+    if module.startswith("trimesh"):
+        import trimesh
+
+        if isinstance(value, trimesh.Scene):
+            value = value.to_geometry() if hasattr(value, "to_geometry") else value.dump(concatenate=True)
+        if isinstance(value, trimesh.Trimesh) and len(value.faces):
+            uv = getattr(value.visual, "uv", None)
+            uvs = np.zeros((len(value.vertices), 2)) if uv is None or len(uv) != len(value.vertices) else uv
+            return _make(value.vertices, value.vertex_normals, uvs, value.faces, orient=False)
+    raise SceneError(f"{where}: expected a primitive's name, a mesh file, a trimesh.Trimesh or Scene, or a dict of "
+                     f"arrays, got {type(value).__name__}")
+
+
 def load_mesh_file(path: Path) -> Mesh:
     """OBJ, PLY, STL, OFF, glTF or GLB through trimesh; a glTF scene's meshes are merged in world space."""
     import trimesh  # heavy: imported only when a scene names a mesh file

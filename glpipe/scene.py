@@ -147,9 +147,13 @@ class SceneObject:
     scale: tuple[float, float, float] = _d("objects.scale")
     shading: str | None = _d("objects.shading")
     material: Material = field(default_factory=Material)
+    # a mesh given as Python data (Scene.from_dict): a glpipe Mesh, compared by identity
+    mesh_object: Any = None
 
     def load_mesh(self):
         """The object's :class:`glpipe.meshes.Mesh`, cached across renders."""
+        if self.mesh_object is not None:
+            return self.mesh_object
         from .meshes import load_mesh
 
         return load_mesh(self.mesh, self.params, self.mesh_path)
@@ -182,6 +186,14 @@ class Scene:
 
     def shading_of(self, obj: SceneObject) -> str:
         return obj.shading or self.render.shading
+
+    @classmethod
+    def from_dict(cls, data: dict, base=".") -> "Scene":
+        """A scene from Python data shaped as the TOML file (tables as dicts, arrays as lists,
+        tuples or numpy arrays), validated by the same declaration with the same messages
+        (a SceneError naming the key path). Relative files resolve against the folder ``base``;
+        ``objects[k].mesh`` may also be a trimesh.Trimesh or Scene, or a dict of arrays."""
+        return scene_from_dict(data, base)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -242,7 +254,49 @@ def parse_scene(text: str, path: Path | str = "<scene>") -> Scene:
     except RecursionError:
         # the pre-scan above should have caught it; tomllib recurses once per nesting level
         raise SceneError(f"{path}: invalid TOML: nested more than {keys.MAX_TOML_DEPTH} deep") from None
-    ctx = _Context(path, _key_lines(text))
+    return _scene_from_data(data, _Context(path, _key_lines(text)), "lights" in data)
+
+
+def scene_from_dict(data: dict, base=".") -> Scene:
+    """See :meth:`Scene.from_dict`."""
+    if not isinstance(data, dict):
+        raise SceneError(f"<dict>: expected the scene as a dict of tables, got {type(data).__name__}")
+    where = Path(base) / "<dict>"
+    return _scene_from_data(_plain(data, "", {}), _Context(where, {}), "lights" in data)
+
+
+def _plain(value, path: str, meshes: dict):
+    """Python data as tomllib gives it: tuples and numpy arrays as lists, numpy scalars as
+    Python numbers; a mesh object (objects[k].mesh) is kept aside in ``meshes``."""
+    if isinstance(value, dict):
+        out = {}
+        for key, v in value.items():
+            if not isinstance(key, str):
+                raise SceneError(f"<dict>: {path or 'scene'}: expected string keys, got {key!r}")
+            sub = f"{path}.{key}" if path else key
+            if key == "mesh" and not isinstance(v, str):
+                out[key] = _MeshValue(v)
+            else:
+                out[key] = _plain(v, sub, meshes)
+        return out
+    if type(value).__module__ == "numpy" and hasattr(value, "tolist"):
+        value = value.tolist()  # an array becomes lists, a numpy scalar a Python number
+    if isinstance(value, (list, tuple)):
+        return [_plain(v, f"{path}[{k}]", meshes) for k, v in enumerate(value)]
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+class _MeshValue:
+    """A mesh given as a Python object in Scene.from_dict, carried through the loader."""
+
+    def __init__(self, value):
+        self.value = value
+
+
+def _scene_from_data(data: dict, ctx, lights_given: bool) -> Scene:
+    path = ctx.path
     root = _Table(ctx, data, "")
     render = _read_render(root.table("render"))
     environment = _read_environment(root.table("environment"))
@@ -256,7 +310,7 @@ def parse_scene(text: str, path: Path | str = "<scene>") -> Scene:
         raise SceneError(f"{where}: lights: expected at most {limit} lights (glpipe.constants.MAX_LIGHTS), "
                          f"got {len(light_tables)}")
     # no [[lights]] at all gets one default light; an explicit `lights = []` means none
-    lights = tuple(_read_light(t) for t in light_tables) if "lights" in data else DEFAULT_LIGHTS
+    lights = tuple(_read_light(t) for t in light_tables) if lights_given else DEFAULT_LIGHTS
     objects = tuple(_read_object(t, render, environment) for t in root.array_of_tables("objects"))
     if render.hidden_surface == "bsp":
         from .painter import MAX_TRIANGLES
@@ -529,12 +583,21 @@ def _texture(t: "_Table", key: str):
 
 
 def _read_object(t: "_Table", render: RenderSettings, environment: "Environment") -> SceneObject:
-    from .meshes import PRIMITIVES, validate_params
+    from .meshes import PRIMITIVES, mesh_from_object, validate_params
 
-    mesh = t.read("mesh")
+    mesh_object = None
+    if isinstance(t.data.get("mesh"), _MeshValue):  # Scene.from_dict: a mesh as Python data
+        t.known.add("mesh")
+        mesh_object = mesh_from_object(t.data["mesh"].value, f"{t.ctx.where(t._path('mesh'))}: {t._path('mesh')}")
+        mesh = "<object>"
+    else:
+        mesh = t.read("mesh")
     mesh_path = None
     params: tuple = ()
-    if mesh in PRIMITIVES:
+    if mesh_object is not None:
+        if "params" in t.data:
+            t.fail("params", "no params for a mesh given as data (params are for built-in primitives)", t.data["params"])
+    elif mesh in PRIMITIVES:
         raw = t.table("params")
         params = validate_params(mesh, raw)
         raw.finish()
@@ -569,6 +632,7 @@ def _read_object(t: "_Table", render: RenderSettings, environment: "Environment"
         scale=scale,
         shading=shading,
         material=material,
+        mesh_object=mesh_object,
     )
     t.finish()
     return obj
