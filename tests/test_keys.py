@@ -95,7 +95,7 @@ def test_rows_are_consistent():
     # every dataclass field a file can set has a row
     for section, cls in DATACLASSES.items():
         names = {r.name for r in keys.section(section)}
-        assert {f.name for f in dataclasses.fields(cls)} - {"mesh_path"} <= names, section
+        assert {f.name for f in dataclasses.fields(cls)} - {"mesh_path", "mesh_object"} <= names, section  # set by the loader
 
 
 CHOICE_ROWS = [r for r in keys.ROWS if r.type == "choice"]
