@@ -30,13 +30,17 @@ def _size(text: str) -> tuple[int, int]:
     return (w, h)
 
 
-def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
+class _Version(argparse.Action):
+    """--version, looked up only when asked (importlib.metadata costs 14 ms of every start)."""
 
-    try:
-        return version("glpipe")
-    except PackageNotFoundError:
-        return "(not installed)"
+    def __call__(self, parser, namespace, values, option_string=None):
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            text = version("glpipe")
+        except PackageNotFoundError:
+            text = "(not installed)"
+        parser.exit(0, f"glpipe {text}\n")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -48,7 +52,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="glpipe", description="The raster pipeline on OpenGL and in numpy, and the diff.")
-    parser.add_argument("--version", action="version", version=f"glpipe {_version()}")
+    parser.add_argument("--version", action=_Version, nargs=0, help="print glpipe's version and exit")
     parser.add_argument("--debug", action="store_true", help="on an internal error, print the traceback to stderr")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
