@@ -40,7 +40,8 @@ class _Version(argparse.Action):
             text = version("glpipe")
         except PackageNotFoundError:
             text = "(not installed)"
-        parser.exit(0, f"glpipe {text}\n")
+        print(f"glpipe {text}")
+        parser.exit(0)
 
 
 class _Parser(argparse.ArgumentParser):
