@@ -493,6 +493,9 @@ def _short(text: str, n: int = 140) -> str:
     return text if len(text) <= n else text[:n - 3] + "..."
 
 
+MODE_VARIABLE = "GLPIPE_FUZZ_MODE"  # how the worker processes learn --mode
+
+
 def check(text: str, name: str, limit: float = 120.0) -> dict:
     """Render one scene's TOML both ways and compare it with its own tolerance: a dict with
     ``status`` "pass" | "fail" | "error" | "refused", the failed metrics, warnings and times."""
@@ -519,9 +522,21 @@ def check(text: str, name: str, limit: float = 120.0) -> dict:
             t0 = time.perf_counter()
             gpu = render(scene, backend="gpu")
             t1 = time.perf_counter()
-            cpu = render(scene, backend="cpu")
+            spec = None
+            if os.environ.get(MODE_VARIABLE, "spec") == "spec":
+                # the verdict `glpipe compare` gives by default: the spec's latitudes, pixel by pixel
+                from glpipe.cpu.pipeline import execute
+                from glpipe.gpu.renderer import get_renderer
+                from glpipe.plan import plan
+                from glpipe.spec import Evidence
+
+                evidence = Evidence(tuple(scene.size))
+                cpu = execute(plan(scene), evidence)
+                spec = (evidence, int(get_renderer().context.ctx.info["GL_SUBPIXEL_BITS"]))
+            else:
+                cpu = render(scene, backend="cpu")
             t2 = time.perf_counter()
-            result = compare(cpu, gpu, DEFAULT.replace(**dict(scene.compare)))
+            result = compare(cpu, gpu, DEFAULT.replace(**dict(scene.compare)), spec=spec)
             t3 = time.perf_counter()
         out["seconds"] = {"gpu": t1 - t0, "cpu": t2 - t1, "compare": t3 - t2}
         for w in caught:
@@ -716,12 +731,15 @@ def _write_volume(folder: Path) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--count", type=int, default=300)
+    ap.add_argument("--mode", choices=("spec", "tolerance"), default="spec",
+                    help="the verdict: spec (compare's default) or the scenes' tolerances")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--json", help="write every scene's result here")
     ap.add_argument("--keep", help="write each failing scene (and its reduced form) here as TOML")
     ap.add_argument("--reduce", type=int, default=60, help="renders spent reducing one failing scene (0: none)")
     args = ap.parse_args(argv)
+    os.environ[MODE_VARIABLE] = args.mode  # the workers (forked or spawned) inherit it
 
     import tempfile
 

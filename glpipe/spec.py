@@ -353,9 +353,10 @@ def texture_envelope(evidence: Evidence, pixels: np.ndarray):
     def at(fraction=None, level=None):
         def choose(texture, dx, dy):
             lo, hi = lod_bounds(texture, dx, dy)
-            if level is not None:
-                return np.clip(np.floor(lo) + level, lo, hi).astype(np.float32)
-            return (lo + fraction * (hi - lo)).astype(np.float32)
+            with np.errstate(invalid="ignore"):  # lambda -inf at both ends (no derivative) stays -inf
+                if level is not None:
+                    return np.clip(np.floor(lo) + level, lo, hi).astype(np.float32)
+                return np.where(lo == hi, lo, lo + fraction * (hi - lo)).astype(np.float32)
         return choose
 
     variants = [evidence.reshade(pixels, at(0.0)), evidence.reshade(pixels, at(1.0))]

@@ -247,3 +247,25 @@ def test_plan_state_is_spelled_out():
     assert all(d.state.depth.write and d.state.depth.test and not d.state.blend.enabled for d in opaque)
     # the plan is made once per scene value
     assert planning.plan(scene) is the_plan
+
+
+def test_a_blended_draw_is_blended_in_primitive_order(gpu):
+    """One transparent object overlapping itself, with small and large triangles (the reference
+    rasterizes them in separate chunks): blended in primitive order, the GPU's bytes."""
+    scene = scene_from("""
+[render]
+size = [96, 72]
+cull = "none"
+[camera]
+eye = [0.4, 1.2, 2.6]
+[[objects]]
+mesh = "torus"
+params = { minor_radius = 0.35, major_segments = 12, minor_segments = 6 }
+rotate = [40.0, 0.0, 10.0]
+[objects.material]
+opacity = 0.6
+diffuse = [0.9, 0.5, 0.2]
+""")
+    g, c = gpu.render(scene), glpipe.render(scene, backend="cpu")
+    assert g.coverage.sum() == 0 and (c.color != c.color[0, 0]).any()  # transparent: no depth written
+    assert np.array_equal(g.color, c.color)

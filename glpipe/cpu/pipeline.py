@@ -259,10 +259,14 @@ def blended_draw(item, framebuffer: Framebuffer, rendered: dict, witness: Witnes
     record, passed = fragments_passing(item, framebuffer, rendered)
     if witness is not None:
         witness.drew(record)
-    for tri, x, y, order, pixel, z in passed:
-        blend(framebuffer, pixel, order, shade(record, tri, x, y), item.state.blend)
-        if witness is not None:
-            witness.blended(pixel, mipmapped(record))
+    if not passed:
+        return
+    # one blend of all the draw's fragments: the rasterizer hands them over in chunks (small
+    # triangles, then large ones row by row), not in primitive order, and blend() orders them
+    tri, x, y, order, pixel, _ = (np.concatenate(parts) for parts in zip(*passed))
+    blend(framebuffer, pixel, order, shade(record, tri, x, y), item.state.blend)
+    if witness is not None:
+        witness.blended(pixel, mipmapped(record))
 
 
 def peel(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | None = None) -> None:
