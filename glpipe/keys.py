@@ -95,6 +95,9 @@ class Key:
     default_doc  the README's default when ``default`` alone does not say it
     uniform   material keys: the GLSL uniform the plan hands the value to the mesh program as
               (float32); the CPU twin reads it by that name
+    define    with ``uniform``: a #define the plan sets to 1 when the value is not the default, so
+              the program computes the feature only where a scene uses it (llvmpipe loads every
+              uniform a fragment reads, per fragment)
     """
 
     path: str
@@ -112,6 +115,7 @@ class Key:
     required: bool = False
     default_doc: str | None = None
     uniform: str = ""
+    define: str = ""
 
     @property
     def section(self) -> str:
@@ -223,7 +227,7 @@ ROWS: tuple[Key, ...] = tuple([
         ("specular", "vec3", (0.5, 0.5, 0.5), "k_s, scaled by the specular map"),
         ("shininess", "float", 32.0, "n, the specular exponent", dict(uniform="u_shininess", low=0.0)),
         ("emission", "vec3", (0.0, 0.0, 0.0), "light the surface gives off itself, added to the lit colour",
-         dict(uniform="u_emission", low=0.0)),
+         dict(uniform="u_emission", define="HAS_EMISSION", low=0.0)),
         ("texture", "texture", None, "an image (PNG, JPEG, ...) relative to the scene file, or a built-in: "
                                      "checker, uv_grid"),
         ("texture_filter", "choice", "mipmap", "nearest, linear, or mipmap (trilinear)",

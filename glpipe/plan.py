@@ -113,6 +113,14 @@ class Program:
     fragment: str
     defines: tuple = ()  # ((name, value), ...)
 
+    def __hash__(self) -> int:
+        # looked up twice per draw (program and vertex array): the hash of the defines once
+        value = self.__dict__.get("_hash")
+        if value is None:
+            value = hash((self.vertex, self.fragment, self.defines))
+            object.__setattr__(self, "_hash", value)
+        return value
+
     def define(self, name: str, default=None):
         return dict(self.defines).get(name, default)
 
@@ -272,7 +280,7 @@ def _plan(scene) -> Plan:
 def _frame_passes(scene, target: str, size, dynamic: dict) -> list:
     environment = None if scene.environment.cubemap is None else load_cubemap(scene.environment.cubemap)
     background = tuple(float(v) for v in scene.render.background)
-    passes = [Pass("clear", target, size, (), background, 1.0)]
+    passes = []
     if environment is not None and scene.environment.background:
         passes.append(Pass("sky", target, size, (_sky_draw(scene, environment),)))
     culling = CullState(scene.render.cull != "none", scene.render.cull if scene.render.cull != "none" else "back")
@@ -296,6 +304,10 @@ def _frame_passes(scene, target: str, size, dynamic: dict) -> list:
     shapes = _shape_draws(scene)
     if shapes:
         passes.append(Pass("shapes", target, size, tuple(shapes)))
+    # the target is cleared by its first pass (a pass of its own would cost a tile flush on llvmpipe)
+    if not passes:
+        return [Pass("clear", target, size, (), background, 1.0)]
+    passes[0] = replace(passes[0], clear_color=background, clear_depth=1.0)
     return passes
 
 
@@ -344,6 +356,8 @@ class _ObjectDraws:
                    "HAS_BUMP": int(m.bump_map is not None), "PERSPECTIVE_CORRECT": int(scene.render.perspective_correct),
                    "SOLID": SOLID_IDS.get(m.solid_texture, 0), "HAS_VOLUME": int(m.volume is not None),
                    "HAS_REFLECTION": int(reflection is not None), "PEEL": int(peel)}
+        defines.update({row.define: int(tuple(np.atleast_1d(getattr(m, row.name))) != tuple(np.atleast_1d(row.default)))
+                        for row in MATERIAL_UNIFORMS if row.define})
         model, mvp, normal = camera.object_matrices(obj, self.view, self.projection)
         terms = material_terms(lights, m)
         uniforms = {

@@ -77,7 +77,11 @@ void main() {
 #if HAS_SPECULAR_MAP
     specular *= texture(u_specular_map, v_uv).rgb;
 #endif
+#if HAS_EMISSION
     vec3 color = clamp(diffuse * albedo.rgb + specular + u_emission, 0.0, 1.0);
+#else
+    vec3 color = clamp(diffuse * albedo.rgb + specular, 0.0, 1.0);
+#endif
 #if HAS_REFLECTION
     // the environment seen in the mirror direction R = reflect(-V, N), mixed in by reflectivity
     vec3 R = reflect(normalize(v_world_position - u_eye), N);

@@ -66,6 +66,7 @@ class GpuRenderer:
         if threading.get_ident() != self.context.thread:
             return get_renderer(self.context.kind).execute(the_plan)
         self._state = {}  # nothing is assumed about the context's state at the start
+        self._units = 0   # texture units bound so far (their samplers are unbound at the end)
         rendered = {}     # offscreen target name -> its colour, GL rows
         try:
             passes = the_plan.passes
@@ -83,8 +84,10 @@ class GpuRenderer:
                                   dtype=np.float32).reshape(height, width)
         finally:
             # sampler objects override a texture's own state: leave none bound for other code
-            self.ctx.clear_samplers(0, 16)
-            self.ctx.scissor = None
+            if self._units:
+                self.ctx.clear_samplers(0, self._units)
+            if self._state.get("scissor") is not None:
+                self.ctx.scissor = None  # nor a scissor (the playground and users draw after us)
             self.resources.trim()
         ids = rendered.get(IDS)
         if ids is not None:
@@ -96,10 +99,14 @@ class GpuRenderer:
         fbo = self.target(tuple(p.size), p.format)
         self._use(fbo, p.size)
         if p.clear_color is not None or p.clear_depth is not None:
-            self.ctx.scissor = None
-            self._forget("scissor")
+            if self._state.get("scissor", _UNSET) is not None:
+                self.ctx.scissor = None  # a clear is scissored too
+            self._state.pop("fixed", None)
+            self._state["scissor"] = None
             fbo.color_mask = (True, True, True, True)
             fbo.depth_mask = True
+            for name in ("color_mask", "depth_write"):
+                self._forget(name)
             fbo.clear(*(p.clear_color or (0.0, 0.0, 0.0, 0.0)), depth=1.0 if p.clear_depth is None else p.clear_depth)
         inputs = {}
         if p.peel is not None:
@@ -118,8 +125,11 @@ class GpuRenderer:
         self._state.pop("fixed", None)
 
     def _use(self, fbo, size) -> None:
+        if self._state.get("target") is fbo:
+            return  # the next pass draws where the last one did: nothing to bind
         fbo.use()
         self.ctx.viewport = (0, 0, *size)
+        self._state["target"] = fbo
         # moderngl keeps the write masks per framebuffer and applies them on use()
         for name in ("color_mask", "depth_write", "fixed"):
             self._state.pop(name, None)
@@ -138,6 +148,7 @@ class GpuRenderer:
         for binding in draw.textures:
             self.texture(binding.source, binding.kind, inputs, rendered).use(location=binding.unit)
             self.sampler(binding.sampler).use(location=binding.unit)
+            self._units = max(self._units, binding.unit + 1)
         geometry = draw.geometry
         vao = self.vertex_array(geometry, draw.program)
         vao.render(gl.MODES[geometry.mode], vertices=-1 if geometry.indices is not None else geometry.count)

@@ -35,6 +35,7 @@ class ResourceCache:
         self._entries: OrderedDict = OrderedDict()
         self._in_use: set = set()
         self._orphans: list = []  # entries whose object died: their GL objects wait for trim()
+        self._grown = False       # an entry was made since the last trim()
         self.nbytes = 0
 
     def __len__(self) -> int:
@@ -60,6 +61,7 @@ class ResourceCache:
             value, objects, nbytes, depends = make()
             entry = self._entries[key] = Entry(value, tuple(objects), int(nbytes), tuple(depends))
             self.nbytes += entry.nbytes
+            self._grown = True
             if owner is not None:
                 weakref.finalize(owner, self._orphan, weakref.ref(self), key)
         else:
@@ -84,6 +86,9 @@ class ResourceCache:
         while self._orphans:
             for obj in self._orphans.pop().objects:
                 obj.release()
+        if not self._grown:
+            return  # nothing new: every bound still holds
+        self._grown = False
         for kind, limit in self.kind_limits.items():
             keys = [k for k in self._entries if k[0] == kind]
             for key in keys[:max(0, len(keys) - limit)]:  # least recently used first
