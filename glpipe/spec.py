@@ -39,6 +39,7 @@ import numpy as np
 BACKGROUND, MESH, SKY, LINE, POLYGON, CURVE = range(6)
 STAGES = ("coverage", "depth", "color", "texture", "line", "curve")
 FILTER_STEPS = 2          # filter weight precision of an RGBA8 linear lookup, in 8-bit steps
+DEPTH_STEPS = 4           # least significant bits of the 24-bit depth buffer a depth may be off by
 REFERENCE_SUBPIXEL_BITS = 8
 TILE = 8                  # pixels per side of the tiles that edges are binned into
 
@@ -161,9 +162,17 @@ def nearest_segment(pixels: np.ndarray, width: int, segments: list, reach: float
     wanted[pixel_tile] = True
     lo = np.floor((seg.min(axis=1) - reach) / TILE).astype(np.int64)
     hi = np.floor((seg.max(axis=1) + reach) / TILE).astype(np.int64)
+    tiles_y = len(wanted) // tiles_x
     lo = np.maximum(lo, 0)
-    hi = np.minimum(hi, [tiles_x - 1, len(wanted) // tiles_x - 1])
+    hi = np.minimum(hi, [tiles_x - 1, tiles_y - 1])
     keep = (hi >= lo).all(axis=1)
+    # only segments whose box meets a tile holding an asked pixel: a summed-area table of the
+    # wanted tiles answers that for every box at once, before any box is expanded into tiles
+    area = np.zeros((tiles_y + 1, tiles_x + 1), np.int64)
+    area[1:, 1:] = wanted.reshape(tiles_y, tiles_x).cumsum(axis=0).cumsum(axis=1)
+    lx, ly = np.where(keep, lo[:, 0], 0), np.where(keep, lo[:, 1], 0)
+    hx, hy = np.where(keep, hi[:, 0], 0), np.where(keep, hi[:, 1], 0)
+    keep &= (area[hy + 1, hx + 1] - area[ly, hx + 1] - area[hy + 1, lx] + area[ly, lx]) > 0
     seg, lo, hi, finite = seg[keep], lo[keep], hi[keep], finite[keep]
     span = hi - lo + 1
     count = span[:, 0] * span[:, 1]
@@ -222,7 +231,10 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int) -> Verdict:
     a_color, b_color = reference.color[::-1], test.color[::-1]  # GL rows, as the evidence
     a_depth, b_depth = reference.depth[::-1], test.depth[::-1]
     h, w = a_color.shape[:2]
-    differs = (a_color.view(np.uint32)[..., 0] != b_color.view(np.uint32)[..., 0]) | (a_depth != b_depth)
+    # depth alone within the buffer's four least significant bits is always within the depth
+    # bound: only other pixels are examined
+    differs = (a_color.view(np.uint32)[..., 0] != b_color.view(np.uint32)[..., 0]) | (
+        np.abs(a_depth.astype(np.float64) - b_depth) > DEPTH_STEPS * 2.0 ** -24)
     pixels = np.flatnonzero(differs)
     stage = np.zeros(h * w, np.uint8)
     failing = dict.fromkeys(STAGES, 0)
@@ -245,9 +257,9 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int) -> Verdict:
     in_range = ((b >= around.min(axis=1) - slack[:, None]) & (b <= around.max(axis=1) + slack[:, None])).all(axis=1)
     # depth: two bits of the 24-bit buffer, plus the slope times the sample position error
     depth_slope = np.nan_to_num(_slope(np.where(a_depth < 1.0, a_depth, np.nan)[..., None], ys, xs)[:, 0], nan=0.0)
-    depth_bound = 4.0 * 2.0 ** -24 + depth_slope * delta
+    depth_bound = DEPTH_STEPS * 2.0 ** -24 + depth_slope * delta
     around_depth = _neighbourhood(a_depth[..., None], ys, xs)[..., 0].astype(np.float64)
-    depth_candidate = np.abs(around_depth - zb[:, None]).min(axis=1) <= depth_bound + 4.0 * 2.0 ** -24
+    depth_candidate = np.abs(around_depth - zb[:, None]).min(axis=1) <= depth_bound + DEPTH_STEPS * 2.0 ** -24
     ok = np.zeros(len(pixels), bool)
     blame = {}  # stage -> the pixels whose failure it would explain, in the order of STAGES
 
@@ -300,7 +312,7 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int) -> Verdict:
         low = np.where(layered, np.minimum(colours, a[q]), colours) - slack[q, None]
         high = np.where(layered, np.maximum(colours, a[q]), colours) + slack[q, None]
         match = valid & ((b[q] >= low) & (b[q] <= high)).all(axis=1) & (
-            ~cov_b[q] | (np.abs(depths - zb[q]) <= depth_bound[q] + 4.0 * 2.0 ** -24))
+            ~cov_b[q] | (np.abs(depths - zb[q]) <= depth_bound[q] + DEPTH_STEPS * 2.0 ** -24))
         ok[q[match]] = True
     fail((cov_a != cov_b) & ~line_pixels & ~curve, "coverage")
 
