@@ -282,13 +282,16 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int) -> Verdict:
         behind = np.abs(evidence.behind[pixels].astype(np.int64) - b).max(axis=1)
         fine = (drawn & (reach <= 1.5 + delta)) | (left_out & (beside | (reach >= 0.5 - delta) | (ends <= 0.5 + delta))
                                                     & ((candidate <= steps) | (behind <= steps)))
+        # the test's line pixel where the reference shows another shape: drawn over it, or not
+        fine |= mine & b_line & (reach <= 1.5 + delta)
         ok |= fine
         fail(drawn | left_out, "line")
         line_pixels |= drawn | left_out
 
     # implicit curves: the curve may sit one pixel over
     curve = (kind == CURVE) | (_neighbourhood(evidence.kind.reshape(h, w), ys, xs) == CURVE).any(axis=1)
-    ok |= curve & (candidate <= steps)
+    behind_curve = np.abs(evidence.behind[pixels].astype(np.int64) - b).max(axis=1) <= steps
+    ok |= curve & ((candidate <= steps) | ((kind == CURVE) & behind_curve))  # or left out, showing what lies behind
     fail(curve, "curve")
 
     # coverage: within the band of an edge either answer, showing a candidate surface: the
