@@ -159,21 +159,6 @@ def _tolerance(args, scene=None):
     return tol.replace(**{k: getattr(args, f"tol_{k}") for k in KEYS})
 
 
-# a scene file larger than this is not a scene (the largest shipped one is a few KiB)
-MAX_SCENE_BYTES = 16 << 20
-
-
-def _load_scene(name):
-    """load_scene, after refusing a path that is not a regular file or is too large (/dev/zero)."""
-    from .errors import SceneError
-    from .outputs import check_input
-    from .scene import load_scene
-
-    if os.path.lexists(name):
-        check_input(name, "scene file", MAX_SCENE_BYTES, SceneError)
-    return load_scene(name)
-
-
 def _render(args) -> int:
     from .outputs import Outputs
     from .render import render
@@ -181,7 +166,9 @@ def _render(args) -> int:
     from .frame import check_suffixes
 
     check_suffixes(args.output, args.depth_out, args.ids_out)
-    scene = _load_scene(args.scene)
+    from .scene import load_scene
+
+    scene = load_scene(args.scene)  # refuses non-files and files over 16 MiB before reading
     with Outputs() as out:
         for target in filter(None, (args.output, args.depth_out, args.ids_out)):
             out.folder(Path(target).parent)
@@ -244,7 +231,9 @@ def _compare(args) -> int:
 
     if args.mode is None:
         args.mode = "tolerance" if any(getattr(args, f"tol_{k}") is not None for k in KEYS) else "spec"
-    scenes = [_load_scene(name) for name in args.scenes]  # every input checked before any work
+    from .scene import load_scene
+
+    scenes = [load_scene(name) for name in args.scenes]  # every input checked before any work
     expected = _read_expectations(args.expect) if args.expect else None
     stems = _unique_stems(args.scenes)
     if args.output or args.out_dir or args.report:

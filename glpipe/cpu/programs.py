@@ -13,6 +13,7 @@ import numpy as np
 
 from ..constants import SOLID_TEXTURES
 from ..lighting import LightArrays, MaterialTerms
+from ..plan import MIN_FILTERS, WRAPS
 from .cubemap import sample_cube, sample_volume
 from .shading import dot, illuminate, normalize, reflect
 from .solid import solid_color
@@ -82,8 +83,9 @@ class MeshUniforms:
         return self.solid is not None or self.volume is not None
 
 
-FILTER_MODES = {"nearest": "nearest", "linear": "linear", "linear_mipmap_linear": "mipmap"}
-WRAP_MODES = {"repeat": "repeat", "clamp_to_edge": "clamp", "mirrored_repeat": "mirror"}
+# the plan's GL names back to the reference sampler's (the plan's own tables, inverted)
+FILTER_MODES = {gl_name: mode for mode, gl_name in MIN_FILTERS.items()}
+WRAP_MODES = {gl_name: mode for mode, gl_name in WRAPS.items()}
 
 
 def texture_sampler(texture, state) -> Sampler:
