@@ -525,14 +525,9 @@ def check(text: str, name: str, limit: float = 120.0) -> dict:
             spec = None
             if os.environ.get(MODE_VARIABLE, "spec") == "spec":
                 # the verdict `glpipe compare` gives by default: the spec's latitudes, pixel by pixel
-                from glpipe.cpu.pipeline import execute
-                from glpipe.gpu.renderer import get_renderer
-                from glpipe.plan import plan
-                from glpipe.spec import Evidence
+                from glpipe.validate import spec_reference, subpixel_bits
 
-                evidence = Evidence(tuple(scene.size))
-                cpu = execute(plan(scene), evidence)
-                spec = (evidence, int(get_renderer().context.ctx.info["GL_SUBPIXEL_BITS"]))
+                cpu, spec = spec_reference(scene, gpu, subpixel_bits())
             else:
                 cpu = render(scene, backend="cpu")
             t2 = time.perf_counter()
@@ -705,12 +700,43 @@ def signature(res: dict, reduced: dict) -> str:
 # --- the run ---------------------------------------------------------------------------------------------
 
 
+def _affine(scene: dict) -> bool:
+    return scene.get("render", {}).get("perspective_correct") is False
+
+
+def _perspective(scene: dict) -> dict:
+    s = json.loads(json.dumps(scene))
+    del s["render"]["perspective_correct"]
+    return s
+
+
+# Deviations of the implementation that its baseline already names, with evidence: (reason, does
+# the failing scene use the feature, the same scene without it). A failure is explained by one
+# when the scene uses the feature and passes without it.
+KNOWN_DEVIATIONS = [
+    ("Mesa's clipper: noperspective varyings at clipped vertices are not linear in window space "
+     "(baselines/mesa-22.3-*.txt, validation/affine_floor_crop and affine_near_eye)", _affine, _perspective),
+]
+
+
+def explain(scene: dict, res: dict, name: str) -> str | None:
+    """The known deviation that explains a failing scene, or None."""
+    if res["status"] != "fail":
+        return None
+    for reason, uses, without in KNOWN_DEVIATIONS:
+        if uses(scene) and check(to_toml(without(scene)), f"{name}-explain")["status"] == "pass":
+            return reason
+    return None
+
+
 def _one(args: tuple) -> dict:
     index, seed, reduce_budget = args
     scene, edges = make_scene(seed * 1_000_003 + index)
     name = f"fuzz_{seed}_{index:05d}"
     res = check(to_toml(scene), name)
     res.update(index=index, edges=edges, features=features(scene))
+    if _finding(res) and not res["warnings"]:
+        res["explained"] = explain(scene, res, name)
     if _finding(res) and reduce_budget:
         reduced, rres, spent = reduce_scene(scene, res, name, reduce_budget)
         res.update(reduced=reduced, reduced_result={k: rres.get(k) for k in ("status", "failures", "warnings", "error")},
@@ -768,14 +794,18 @@ def main(argv=None) -> int:
         if r["status"] == "refused":
             refused[re.sub(r"fuzz_\d+_\d+:\d+: ", "", re.sub(r"got .*", "got ...", r["error"]))].append(r)
 
+    explained = [r for r in findings if r.get("explained")]
     print(f"{len(results)} scenes in {elapsed:.0f} s (seed {args.seed}, {args.jobs} jobs): "
-          f"{status['pass']} pass, {status['fail']} fail, {status['error']} error, {status['refused']} refused at load, "
-          f"{sum(bool(r['warnings']) for r in results)} with warnings")
+          f"{status['pass']} pass, {status['fail']} fail ({len(explained)} explained by a known deviation, "
+          f"{len(findings) - len(explained)} unexplained findings), {status['error']} error, "
+          f"{status['refused']} refused at load, {sum(bool(r['warnings']) for r in results)} with warnings")
     if groups:
         print(f"\n{'count':>5}  {'scenes':<24}  root-cause signature (what failed | features of the reduced scene)")
         for sig, rs in sorted(groups.items(), key=lambda kv: -len(kv[1])):
             names = ", ".join(str(r["index"]) for r in rs[:4]) + (" ..." if len(rs) > 4 else "")
             print(f"{len(rs):>5}  {names:<24}  {sig}")
+            for reason in sorted({r["explained"] for r in rs if r.get("explained")}):
+                print(f"{'':>5}  {'':<24}  explained: {reason}")
     if refused:
         print("\nrefused at load (the loader's rules; not findings):")
         for msg, rs in sorted(refused.items(), key=lambda kv: -len(kv[1])):
@@ -802,7 +832,7 @@ def main(argv=None) -> int:
         Path(args.json).write_text(json.dumps({"seed": args.seed, "count": args.count, "seconds": elapsed,
                                                "status": status, "groups": {k: [r["index"] for r in v] for k, v in groups.items()},
                                                "scenes": results}, indent=1, default=str))
-    return 1 if findings else 0
+    return 1 if len(findings) > len(explained) else 0
 
 
 if __name__ == "__main__":

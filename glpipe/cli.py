@@ -282,7 +282,7 @@ def _compare(args) -> int:
                 t1 = time.perf_counter()
                 spec = None
                 if args.mode == "spec":
-                    cpu, spec = _reference_with_evidence(scene, args.gl)
+                    cpu, spec = _reference_with_evidence(scene, args.gl, gpu)
                 else:
                     cpu = render(scene, backend="cpu")
                 t2 = time.perf_counter()
@@ -313,17 +313,12 @@ def _compare(args) -> int:
     return 0 if passed else 1
 
 
-def _reference_with_evidence(scene, gl):
-    """The CPU render of ``scene`` with what spec mode needs: (Frame, (Evidence, subpixel bits))."""
-    from .cpu.pipeline import execute
-    from .gpu.renderer import get_renderer
-    from .plan import plan
-    from .spec import Evidence
+def _reference_with_evidence(scene, gl, tested):
+    """The CPU render of ``scene`` with what spec mode needs to judge ``tested`` (the GPU's Frame):
+    (Frame, (Evidence, subpixel bits, face verdicts))."""
+    from .validate import spec_reference, subpixel_bits
 
-    evidence = Evidence(tuple(scene.size))
-    frame = execute(plan(scene), evidence)
-    bits = int(get_renderer(gl).context.ctx.info.get("GL_SUBPIXEL_BITS") or 4)
-    return frame, (evidence, bits)
+    return spec_reference(scene, tested, subpixel_bits(gl))
 
 
 def _read_expectations(path) -> dict:

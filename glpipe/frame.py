@@ -20,12 +20,15 @@ class Frame:
     backend : str              "gpu" or "cpu"
     ids : (H, W) uint32 or None  the opaque object each pixel shows, object index + 1 (0: none;
                                transparent objects and 2D shapes leave it); rendered on request
+    offscreen : dict or None   offscreen target name -> Frame of what the render drew there first
+                               (the faces of dynamic cube maps, ``objects[k].faceF``); None: none
     """
 
     color: np.ndarray
     depth: np.ndarray
     backend: str = ""
     ids: np.ndarray | None = None
+    offscreen: dict | None = None
 
     @property
     def size(self) -> tuple[int, int]:

@@ -231,6 +231,17 @@ class Plan:
                 seen.append(p.target)
         return seen
 
+    @property
+    def offscreen(self) -> list:
+        """The offscreen targets (dynamic cube-map faces) in the order they are rendered."""
+        return [t for t in self.targets if t not in (FRAME, IDS)]
+
+    def target_plan(self, target: str) -> "Plan":
+        """The passes that draw ``target``, as a plan whose FRAME is that target: a face of a
+        dynamic cube map judged as a picture of its own."""
+        passes = tuple(replace(p, target=FRAME) for p in self.passes if p.target == target)
+        return Plan(tuple(passes[0].size), passes)
+
 
 # --- planning ----------------------------------------------------------------------------------
 def plan(scene, ids: bool = False) -> Plan:

@@ -55,6 +55,11 @@ class Evidence:
     lines   : list of ((k, 2, 2), (4,) uint8)  line segments drawn by GL's line rule, and their colour
     lookups : (H * W,) bool      its colour came from a texture lookup of any kind (2D, 3D, cube)
     behind  : (H * W, 4) uint8   at pixels of 2D shapes: the colour before the shape was drawn
+    depth_error: pixels (k,) -> (k,) float64: how far two implementations' window z of the
+              pixel's surface may differ by the float32 rounding of its vertices' transform
+    curve_color: (H * W, 4) int16  the colour an implicit curve drew at the pixel, kept when a later
+              shape covers it (-1: no curve there): where a curve sits a pixel over, a test may
+              show it beside where the reference does, even under a line it leaves out
     reshade : pixels (k,), lod(texture, dx, dy) -> (k, 4) uint8: the winning fragment shaded
               again with another level of detail
     surfaces: pixels (q,), edges (q,) indices into the concatenated ``edges`` -> ((q, 4) uint8,
@@ -72,6 +77,8 @@ class Evidence:
     surfaces: object = None
     lookups: np.ndarray = None
     behind: np.ndarray = None
+    curve_color: np.ndarray = None
+    depth_error: object = None
 
     def __post_init__(self):
         n = self.size[0] * self.size[1]
@@ -81,27 +88,58 @@ class Evidence:
             self.textured = np.zeros(n, bool)
             self.lookups = np.zeros(n, bool)
             self.behind = np.zeros((n, 4), np.uint8)
+            self.curve_color = np.full((n, 4), -1, np.int16)
 
 
 @dataclass
 class Verdict:
     """failing: stage -> failing pixels; band: differing pixels the edge band explains;
-    stage: (H, W) uint8, 0 where a pixel passes, else 1 + the index in STAGES it fails."""
+    stage: (H, W) uint8, 0 where a pixel passes, else 1 + the index in STAGES it fails;
+    inputs: offscreen target name -> the Verdict of that target (a dynamic cube map's face), which
+    the picture was judged as sampling."""
 
     failing: dict
     band: int
     subpixel_bits: int
     stage: np.ndarray
+    inputs: dict = field(default_factory=dict)
 
     @property
     def passed(self) -> bool:
-        return not any(self.failing.values())
+        return not any(self.failing.values()) and all(v.passed for v in self.inputs.values())
 
     def failures(self) -> list[str]:
-        return [f"{n} pixels beyond the spec's {name} bound" for name, n in self.failing.items() if n]
+        own = [f"{n} pixels beyond the spec's {name} bound" for name, n in self.failing.items() if n]
+        return own + [f"{target}: {text}" for target, v in self.inputs.items() for text in v.failures()]
 
     def metrics(self) -> dict:
-        return {"failing": dict(self.failing), "band_pixels": self.band, "subpixel_bits": self.subpixel_bits}
+        out = {"failing": dict(self.failing), "band_pixels": self.band, "subpixel_bits": self.subpixel_bits}
+        if self.inputs:
+            out["inputs"] = {target: v.metrics() for target, v in self.inputs.items()}
+        return out
+
+
+def transform_depth_error(mvp: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """(n,) float64: how far two implementations' window z of each vertex may differ.
+
+    gl_Position = mvp * (p, 1) in float32, then z_w = (z_c / w_c) / 2 + 1 / 2. GLSL rounds +, -
+    and * correctly and divides within 2.5 ULP; a four-term dot product is then off by at most
+    g = 4 * 2^-24 / (1 - 4 * 2^-24) of the sum of its terms' magnitudes, whatever the order of its
+    additions or fused multiply-adds. So z_c and w_c each move by g times their terms' magnitudes,
+    the division adds 2.5 ULP and the viewport one rounding. Each implementation rounds on its own:
+    the difference is twice the bound. Where the terms cancel (a far depth range, an eye far from
+    the origin) this is many units of the depth buffer.
+    """
+    eps = 2.0 ** -24
+    g = 4 * eps / (1 - 4 * eps)
+    matrix = np.asarray(mvp, np.float64)
+    v = np.concatenate([np.asarray(positions, np.float64), np.ones((len(positions), 1))], axis=1)
+    z, w = v @ matrix[2], v @ matrix[3]
+    terms_z, terms_w = np.abs(v) @ np.abs(matrix[2]), np.abs(v) @ np.abs(matrix[3])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ndc = np.abs(z / w)
+        error_ndc = (g * terms_z + ndc * g * terms_w) / np.abs(w) + 2.5 * eps * np.maximum(ndc, 1.0)
+    return np.nan_to_num(2.0 * (0.5 * error_ndc + eps), nan=np.inf)
 
 
 def band_width(subpixel_bits: int) -> float:
@@ -225,9 +263,10 @@ def _slope(image: np.ndarray, ys: np.ndarray, xs: np.ndarray) -> np.ndarray:
     return np.fmin(side(0, -1), side(0, 1)) + np.fmin(side(-1, 0), side(1, 0))
 
 
-def verdict(reference, test, evidence: Evidence, subpixel_bits: int) -> Verdict:
+def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dict | None = None) -> Verdict:
     """Accept each pixel where ``test`` differs from ``reference`` (Frames, top row first) only
-    when a latitude of the spec explains it."""
+    when a latitude of the spec explains it. ``inputs``: the Verdicts of the offscreen targets
+    the reference sampled as ``test`` drew them (glpipe.validate.spec_reference)."""
     a_color, b_color = reference.color[::-1], test.color[::-1]  # GL rows, as the evidence
     a_depth, b_depth = reference.depth[::-1], test.depth[::-1]
     h, w = a_color.shape[:2]
@@ -239,7 +278,7 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int) -> Verdict:
     stage = np.zeros(h * w, np.uint8)
     failing = dict.fromkeys(STAGES, 0)
     if not len(pixels):
-        return Verdict(failing, 0, subpixel_bits, stage.reshape(h, w)[::-1])
+        return Verdict(failing, 0, subpixel_bits, stage.reshape(h, w)[::-1], dict(inputs or {}))
     ys, xs = np.divmod(pixels, w)
     delta = 2.0 ** -subpixel_bits + 2.0 ** -REFERENCE_SUBPIXEL_BITS  # sample position error, pixels
     kind = evidence.kind[pixels]
@@ -258,6 +297,8 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int) -> Verdict:
     # depth: two bits of the 24-bit buffer, plus the slope times the sample position error
     depth_slope = np.nan_to_num(_slope(np.where(a_depth < 1.0, a_depth, np.nan)[..., None], ys, xs)[:, 0], nan=0.0)
     depth_bound = DEPTH_STEPS * 2.0 ** -24 + depth_slope * delta
+    if evidence.depth_error is not None:
+        depth_bound = depth_bound + evidence.depth_error(pixels)
     around_depth = _neighbourhood(a_depth[..., None], ys, xs)[..., 0].astype(np.float64)
     depth_candidate = np.abs(around_depth - zb[:, None]).min(axis=1) <= depth_bound + DEPTH_STEPS * 2.0 ** -24
     ok = np.zeros(len(pixels), bool)
@@ -269,6 +310,10 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int) -> Verdict:
     # 2D lines (see above): a drawn pixel within one unit of a diamond the segment passes through,
     # a left-out one with a line pixel of the test beside it (or not one the rule makes), showing
     # what the reference had there before the line or around it
+    # a curve's colour drawn within a pixel of here (even if a later shape covers it there)
+    near_curve = _neighbourhood(evidence.curve_color.reshape(h, w, 4), ys, xs).astype(np.int64)
+    curve_shifted = ((near_curve >= 0).all(axis=2) & (np.abs(near_curve - b[:, None, :]).max(axis=2)
+                                                      <= steps[:, None])).any(axis=1)
     line_pixels = np.zeros(len(pixels), bool)
     for segments, color in evidence.lines:
         reach = nearest_segment(pixels, w, [segments], 2.0 + delta, "l1")
@@ -281,7 +326,7 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int) -> Verdict:
         beside |= (xs == 0) | (xs == w - 1) | (ys == 0) | (ys == h - 1)  # its neighbour may be off the image
         behind = np.abs(evidence.behind[pixels].astype(np.int64) - b).max(axis=1)
         fine = (drawn & (reach <= 1.5 + delta)) | (left_out & (beside | (reach >= 0.5 - delta) | (ends <= 0.5 + delta))
-                                                    & ((candidate <= steps) | (behind <= steps)))
+                                                    & ((candidate <= steps) | (behind <= steps) | curve_shifted))
         # the test's line pixel where the reference shows another shape: drawn over it, or not
         fine |= mine & b_line & (reach <= 1.5 + delta)
         ok |= fine
@@ -290,8 +335,10 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int) -> Verdict:
 
     # implicit curves: the curve may sit one pixel over
     curve = (kind == CURVE) | (_neighbourhood(evidence.kind.reshape(h, w), ys, xs) == CURVE).any(axis=1)
+    curve |= (near_curve >= 0).all(axis=2).any(axis=1) & ~line_pixels
     behind_curve = np.abs(evidence.behind[pixels].astype(np.int64) - b).max(axis=1) <= steps
-    ok |= curve & ((candidate <= steps) | ((kind == CURVE) & behind_curve))  # or left out, showing what lies behind
+    ok |= curve & ((candidate <= steps) | ((kind == CURVE) & behind_curve)  # or left out, showing what lies behind
+                   | (curve_shifted & ~line_pixels))
     fail(curve, "curve")
 
     # coverage: within the band of an edge either answer, showing a candidate surface: the
@@ -348,7 +395,7 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int) -> Verdict:
     for k, name in enumerate(STAGES):
         failing[name] = int(np.count_nonzero(code == k + 1))
     stage[pixels] = code
-    return Verdict(failing, int(np.count_nonzero(band & ok)), subpixel_bits, stage.reshape(h, w)[::-1])
+    return Verdict(failing, int(np.count_nonzero(band & ok)), subpixel_bits, stage.reshape(h, w)[::-1], dict(inputs or {}))
 
 
 def lod_bounds(texture, dst_dx: np.ndarray, dst_dy: np.ndarray):

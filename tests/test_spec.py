@@ -153,3 +153,119 @@ def test_expected_failures_file_semantics(tmp_path):
     baseline.write_text("two names  # not one\n")
     bad = run_cli("compare", passing, "--expect", baseline)
     assert bad.returncode == 2 and "base.txt:1" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+
+
+# --- bounds found by fuzzing in spec mode -------------------------------------------------------
+
+def test_transform_depth_error_bounds_every_float32_evaluation_order():
+    """The depth bound of a vertex holds for float32 dot products summed in any order, with or
+    without fused multiply-adds, and is far tighter than a per-scene threshold."""
+    from glpipe import camera
+    from glpipe.spec import transform_depth_error
+
+    rng = np.random.default_rng(3)
+    view = camera.view_matrix((30.0, 21.0, -14.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0))
+    for near, far in ((0.1, 100.0), (0.97, 9.7e8)):
+        mvp = (camera.perspective_matrix(50.0, 1.3, near, far) @ view).astype(np.float32)
+        points = rng.uniform(-3, 3, (400, 3)).astype(np.float32)
+        v = np.concatenate([points, np.ones((len(points), 1), np.float32)], axis=1)
+        results = []
+        for order in ((0, 1, 2, 3), (3, 2, 1, 0), (1, 3, 0, 2)):
+            for fused in (False, True):
+                row = []
+                for r in (2, 3):
+                    acc = np.zeros(len(v), np.float32)
+                    for j in order:
+                        product = mvp[r, j].astype(np.float64) * v[:, j]
+                        acc = (acc + product).astype(np.float32) if fused else acc + (mvp[r, j] * v[:, j]).astype(np.float32)
+                    row.append(acc)
+                z_w = (row[0] / row[1]) * np.float32(0.5) + np.float32(0.5)
+                results.append(z_w.astype(np.float64))
+        spread = np.max(results, axis=0) - np.min(results, axis=0)
+        bound = transform_depth_error(mvp, points)
+        assert (spread <= bound).all()
+        assert spread.max() > 0  # the orders do round differently
+        assert np.median(bound) < 64 * 2.0 ** -24 * (1 if far < 1e3 else 8)
+
+
+def test_a_far_depth_range_is_judged_by_the_transforms_rounding(gpu):
+    """far / near = 1e9: window z of a small far-off sphere is many buffer units off between
+    float32 evaluations (found by the fuzzer); a polygon offset of 64 units still fails."""
+    from conftest import scene_from
+
+    scene = scene_from("""
+[render]
+size = [48, 40]
+[camera]
+eye = [3.0, 2.0, 4.0]
+near = 0.974
+far = 974197280.7
+[[objects]]
+mesh = "icosphere"
+translate = [0.4, -0.2, 0.1]
+""")
+    the_plan = planning.plan(scene)
+    assert spec_result(gpu, the_plan).passed
+    bug = spec_result(gpu, the_plan, mutated(the_plan, lambda d: with_state(d, polygon_offset=(0.0, 64.0))))
+    assert not bug.passed and bug.spec.failing["depth"] > 0
+
+
+def test_a_dynamic_reflection_is_judged_given_the_faces_the_gpu_drew(gpu):
+    """Each face of a dynamic cube map is judged as a picture of its own, and the frame as the
+    reference draws it sampling the GPU's faces; a bug in the faces' draws fails at its face."""
+    from glpipe.validate import spec_reference, subpixel_bits
+
+    scene = glpipe.load_scene("dynamic_reflection").with_size((64, 48))
+    the_plan = planning.plan(scene)
+    faces = the_plan.offscreen
+    assert len(faces) == 6
+    tested = gpu.execute(the_plan)
+    reference, spec = spec_reference(the_plan, tested, subpixel_bits())
+    result = compare(reference, tested, spec=spec)
+    assert result.passed, result.failures
+    assert set(result.spec.inputs) == set(faces)
+    assert set(result.metrics()["spec"]["inputs"]) == set(faces)
+
+    # the mirror of the reference shows the GPU's faces: a face drawn wrong changes the reference's mirror too
+    def cull_front(d):
+        return with_state(d, cull=dataclasses.replace(d.state.cull, enabled=True, face="front"))
+
+    passes = tuple(dataclasses.replace(p, draws=tuple(cull_front(d) for d in p.draws)) if p.target in faces else p
+                   for p in the_plan.passes)
+    broken = gpu.execute(dataclasses.replace(the_plan, passes=passes))
+    reference, spec = spec_reference(the_plan, broken, subpixel_bits())
+    result = compare(reference, broken, spec=spec)
+    assert not result.passed
+    failing_faces = [t for t, v in result.spec.inputs.items() if not v.passed]
+    assert failing_faces and all(f"{t}: " in " ".join(result.failures) for t in failing_faces)
+
+
+def test_a_curve_a_pixel_over_may_show_under_a_line_left_out(gpu):
+    """A circle (an implicit curve, which may sit a pixel over) crossed by a parametric line: the
+    GPU may show the circle where the reference's line covers the circle's other pixel (found by
+    the fuzzer); leaving the line out altogether still fails."""
+    from conftest import scene_from
+
+    scene = scene_from("""
+[render]
+size = [70, 54]
+[[shapes]]
+type = "circle"
+center = [51, 6]
+radius = 33
+color = [0.742, 0.422, 0.082, 1.0]
+[[shapes]]
+type = "parametric"
+expression_x = "0.06 * t * cos(t)"
+expression_y = "0.13 * t * sin(t)"
+t_range = [0.0, 9.83]
+color = [0.567, 0.074, 0.098, 1.0]
+""")
+    the_plan = planning.plan(scene)
+    result = spec_result(gpu, the_plan)
+    assert result.passed, result.failures
+    no_line = mutated(the_plan, lambda d: dataclasses.replace(d, geometry=dataclasses.replace(
+        d.geometry, attributes={"a_pixel": d.geometry.attributes["a_pixel"] + np.float32(1000.0)}))
+        if d.shape is not None and d.shape.type == "parametric" else d)
+    bug = spec_result(gpu, the_plan, no_line)
+    assert not bug.passed and bug.spec.failing["line"] > 0

@@ -44,6 +44,8 @@ class DrawRecord:
     first_primitive: int                # this draw's triangles are primitives first .. first + m - 1
     clipped: np.ndarray = None          # (m', 3, 3) window coordinates of every clipped triangle, culled ones too
     object_id: int | None = None        # id.frag's u_id: the draw writes this id, not a colour
+    positions: np.ndarray = None        # (n, 3) a_position of the draw's vertices
+    vertices: np.ndarray = None         # (m, 3) the vertices of each triangle's primitive (before clipping)
 
 
 def pack(varyings: dict, n: int):
@@ -89,7 +91,8 @@ def draw(state: GLState, item, uniforms: MeshUniforms, first_primitive: int, dep
                                        state.raster.perspective_correct)
     record = DrawRecord(shading, uniforms, tris, interpolants, layout,
                         {name: flat[tris.index, s] for name, s in flat_layout.items()}, first_primitive, window,
-                        int(item.uniforms["u_id"]) if item.program.fragment == "id.frag" else None)
+                        int(item.uniforms["u_id"]) if item.program.fragment == "id.frag" else None,
+                        attributes["a_position"], faces[source[tris.index]])
     width = size[0]
     # 6. rasterization (14.6) -> 7. depth interpolation (14.6.3) -> 8. depth test (17.3.4)
     depth_plane = raster.planes(tris.window, tris.window[..., 2:3])
@@ -144,13 +147,21 @@ def render_scene(scene, ids: bool = False) -> Frame:
     return execute(plan(scene, ids))
 
 
-def execute(the_plan, evidence=None) -> Frame:
+def execute(the_plan, evidence=None, inputs: dict | None = None) -> Frame:
     """Run every pass of ``the_plan``; the Frame holds its FRAME target. ``evidence``: a
-    glpipe.spec.Evidence of the plan's size, filled while FRAME is drawn (for compare --mode spec)."""
+    glpipe.spec.Evidence of the plan's size, filled while FRAME is drawn (for compare --mode spec).
+
+    ``inputs``: offscreen target name -> (H, W, 4) uint8 colour, top row first, to use instead
+    of rendering that target (spec mode judges the frame given the implementation's own faces,
+    and the faces on their own)."""
     witness = Witness(evidence, shade) if evidence is not None else None
     targets: dict[str, Framebuffer] = {}
-    rendered: dict = {}  # offscreen target name -> its colour (H, W, 4) uint8, GL rows
+    # offscreen target name -> its colour (H, W, 4) uint8, GL rows
+    rendered: dict = {name: np.ascontiguousarray(color[::-1]) for name, color in (inputs or {}).items()}
+    offscreen = {}
     for k, p in enumerate(the_plan.passes):
+        if p.target in rendered:
+            continue
         if p.clear_color is not None or p.clear_depth is not None or p.target not in targets:
             targets[p.target] = Framebuffer.cleared(tuple(p.size), p.clear_color or (0.0, 0.0, 0.0, 0.0),
                                                     1.0 if p.clear_depth is None else p.clear_depth)
@@ -159,11 +170,13 @@ def execute(the_plan, evidence=None) -> Frame:
         run_pass(p, targets[p.target], rendered, witness if p.target == FRAME else None)
         last_of_target = k + 1 == len(the_plan.passes) or the_plan.passes[k + 1].target != p.target
         if last_of_target and p.target not in (FRAME, IDS):
-            rendered[p.target] = targets.pop(p.target).color
+            done = targets.pop(p.target)
+            rendered[p.target] = done.color
+            offscreen[p.target] = Frame(done.color[::-1], fixed_to_depth(done.depth)[::-1], "cpu")
     framebuffer = targets[FRAME]
     ids = targets[IDS].ids[::-1] if IDS in targets else None
     # GL's rows start at the bottom; a Frame's row 0 is the top of the picture
-    return Frame(framebuffer.color[::-1], fixed_to_depth(framebuffer.depth)[::-1], "cpu", ids)
+    return Frame(framebuffer.color[::-1], fixed_to_depth(framebuffer.depth)[::-1], "cpu", ids, offscreen or None)
 
 
 def run_pass(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | None = None) -> None:
@@ -205,7 +218,7 @@ def run_pass(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | Non
             before = framebuffer.color.reshape(-1, 4).copy() if witness is not None else None
             mask = draw_shape(item.shape, framebuffer.color, size, item.clip)
             if witness is not None:
-                witness.covered_by_shape(item, mask, before)
+                witness.covered_by_shape(item, mask, before, framebuffer.color.reshape(-1, 4))
         else:
             raise NotImplementedError(f"{item.label}: the reference has no twin of {kind}")
     if batch is not None:

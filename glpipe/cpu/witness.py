@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..spec import CURVE, LINE, MESH, POLYGON
+from ..spec import CURVE, LINE, MESH, POLYGON, transform_depth_error
 from . import raster
 from .state import depth_to_fixed, fixed_to_depth, float_to_unorm8
 
@@ -34,6 +34,8 @@ class Witness:
         self.edge_records: list = []  # per entry of evidence.edges: (record or None, its edge count)
         evidence.reshade = self.reshade
         evidence.surfaces = self.surfaces
+        evidence.depth_error = self.depth_error
+        self._vertex_errors: dict = {}  # record index -> (n,) transform_depth_error of its vertices
 
     def drew(self, record) -> None:
         w = record.clipped[..., :2]
@@ -86,12 +88,16 @@ class Witness:
         e.kind[pixels] = np.where(e.kind[pixels] == 0, MESH, e.kind[pixels])
         e.textured[pixels] |= textured
 
-    def covered_by_shape(self, item, mask: np.ndarray, before: np.ndarray) -> None:
+    def covered_by_shape(self, item, mask: np.ndarray, before: np.ndarray, after: np.ndarray) -> None:
+        """A 2D shape drew ``mask``; ``before``/``after``: (H * W, 4) uint8 colour around the draw."""
         e = self.evidence
         kind = {"line": LINE, "polyline": LINE, "explicit": LINE, "parametric": LINE, "polygon": POLYGON}
         pixels = np.flatnonzero(mask.reshape(-1))
         e.behind[pixels] = before[pixels]
-        e.kind[pixels], e.layers[pixels], e.textured[pixels] = kind.get(item.shape.type, CURVE), 0, False
+        drawn_as = kind.get(item.shape.type, CURVE)
+        e.kind[pixels], e.layers[pixels], e.textured[pixels] = drawn_as, 0, False
+        if drawn_as == CURVE:
+            e.curve_color[pixels] = after[pixels]
         self.owner[pixels] = -1
         if item.geometry.mode in ("lines", "line_strip"):
             v = item.geometry.attributes["a_pixel"].astype(np.float64)
@@ -101,6 +107,21 @@ class Witness:
             p = np.asarray(item.shape.points, dtype=np.float64)
             e.edges.append(np.stack([p, np.roll(p, -1, axis=0)], axis=1))
             self.edge_records.append((None, len(p)))
+
+    def depth_error(self, pixels: np.ndarray) -> np.ndarray:
+        """(k,) float64: the transform's rounding bound on the depth of the surface each pixel
+        shows (the largest of its primitive's vertices); 0 where no mesh draw owns the pixel."""
+        out = np.zeros(len(pixels))
+        owner = self.owner[pixels]
+        for k in np.unique(owner[owner >= 0]):
+            record = self.records[k]
+            if record.positions is None:
+                continue
+            if k not in self._vertex_errors:
+                self._vertex_errors[k] = transform_depth_error(record.uniforms.mvp, record.positions)
+            mine = owner == k
+            out[mine] = self._vertex_errors[k][record.vertices[self.owner_tri[pixels[mine]]]].max(axis=1)
+        return out
 
     def reshade(self, pixels: np.ndarray, lod) -> np.ndarray:
         """(k, 4) uint8: the winning fragments of ``pixels`` shaded again with ``lod``."""

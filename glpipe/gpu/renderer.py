@@ -68,6 +68,7 @@ class GpuRenderer:
         self._state = {}  # nothing is assumed about the context's state at the start
         self._units = 0   # texture units bound so far (their samplers are unbound at the end)
         rendered = {}     # offscreen target name -> its colour, GL rows
+        offscreen = {}    # offscreen target name -> its Frame (what the compare's spec mode judges)
         try:
             passes = the_plan.passes
             for k, p in enumerate(passes):
@@ -75,13 +76,11 @@ class GpuRenderer:
                 last_of_target = k + 1 == len(passes) or passes[k + 1].target != p.target
                 if last_of_target and p.target not in (FRAME, IDS):
                     rendered[p.target] = fbo.read(components=4, alignment=1)
+                    offscreen[p.target] = self._read_frame(fbo, p.size, rendered[p.target])
                 elif last_of_target and p.target == IDS:
                     rendered[IDS] = np.frombuffer(fbo.read(components=1, alignment=1, dtype="f4"), np.float32)
             width, height = the_plan.size
-            fbo = self.target(tuple(the_plan.size))
-            color = np.frombuffer(fbo.read(components=4, alignment=1), dtype=np.uint8).reshape(height, width, 4)
-            depth = np.frombuffer(fbo.read(components=1, attachment=-1, alignment=1, dtype="f4"),
-                                  dtype=np.float32).reshape(height, width)
+            frame = self._read_frame(self.target(tuple(the_plan.size)), the_plan.size)
         finally:
             # sampler objects override a texture's own state: leave none bound for other code
             if self._units:
@@ -92,8 +91,17 @@ class GpuRenderer:
         ids = rendered.get(IDS)
         if ids is not None:
             ids = ids.reshape(height, width)[::-1].astype(np.uint32)
+        return Frame(frame.color, frame.depth, "gpu", ids, offscreen or None)
+
+    @staticmethod
+    def _read_frame(fbo, size, color=None) -> Frame:
+        """A target's colour (already read, or read now) and depth as a Frame."""
+        width, height = size
+        color = fbo.read(components=4, alignment=1) if color is None else color
+        depth = fbo.read(components=1, attachment=-1, alignment=1, dtype="f4")
         # GL's rows start at the bottom; a Frame's row 0 is the top of the picture
-        return Frame(color[::-1], depth[::-1], "gpu", ids)
+        return Frame(np.frombuffer(color, np.uint8).reshape(height, width, 4)[::-1],
+                     np.frombuffer(depth, np.float32).reshape(height, width)[::-1], "gpu")
 
     def _run_pass(self, p: Pass, rendered: dict):
         fbo = self.target(tuple(p.size), p.format)
