@@ -7,6 +7,7 @@ traceback, or the traceback itself with --debug). Every error is one line on std
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import sys
@@ -63,6 +64,10 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--backend", choices=("gpu", "cpu"), default="gpu")
     r.add_argument("--size", type=_size, help="WxH, overrides the scene's render.size")
     r.add_argument("--depth-out", help="also write the depth buffer: .npy (H, W) float32, .png 16-bit, .tif float32")
+    r.add_argument("--depth-kind", choices=("window", "linear", "distance"), default="window",
+                   help="what --depth-out holds: window z in [0, 1] (1 = background; the default), linear: eye-space z "
+                        "distance along the view axis, distance: from the eye (both in scene units, inf = background; "
+                        ".npy or .tif)")
     r.add_argument("--ids-out", help="also write the object ids (object index + 1, 0 none): .npy uint32 or .png 16-bit")
     r.add_argument("--gl", choices=("auto", "egl", "osmesa"), help="OpenGL context kind (default: GLPIPE_GL or auto)")
 
@@ -165,17 +170,62 @@ def _render(args) -> int:
 
     from .frame import check_suffixes
 
-    check_suffixes(args.output, args.depth_out, args.ids_out)
+    check_suffixes(args.output, args.depth_out, args.ids_out, args.depth_kind)
     from .scene import load_scene
 
     scene = load_scene(args.scene)  # refuses non-files and files over 16 MiB before reading
-    with Outputs() as out:
+    with Outputs() as out, _stages(f"render ({args.backend})", ("rendering", "encoding")) as stage:
         for target in filter(None, (args.output, args.depth_out, args.ids_out)):
             out.folder(Path(target).parent)
         out.check(args.output, args.depth_out, args.ids_out)  # refused before the render, not after it
         frame = render(scene, backend=args.backend, size=args.size, gl=args.gl, ids=args.ids_out is not None)
-        frame.save(args.output, args.depth_out, out, args.ids_out)
+        stage()
+        frame.save(args.output, args.depth_out, out, args.ids_out, args.depth_kind)
+        stage()
     return 0
+
+
+@contextlib.contextmanager
+def _stages(desc: str, names: tuple[str, ...]):
+    """A progress bar on a terminal for one job in ``names`` stages, shown once the job has run
+    GLPIPE_PROGRESS_DELAY seconds (2 by default), its clock ticking through the long stages;
+    yields ``stage()``, called as each stage ends. Nothing at all off a terminal."""
+    try:
+        delay = float(os.environ.get("GLPIPE_PROGRESS_DELAY", "2"))
+    except ValueError:
+        raise GlpipeError(f"GLPIPE_PROGRESS_DELAY={os.environ['GLPIPE_PROGRESS_DELAY']!r}: expected seconds") from None
+    if not sys.stderr.isatty() or not delay == delay or delay == float("inf"):
+        yield lambda: None
+        return
+    import threading
+
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(names), desc=desc, delay=max(delay, 0.0), leave=False, file=sys.stderr,
+               bar_format="{desc}{postfix} {n_fmt}/{total_fmt} [{elapsed}]", postfix=names[0])
+    done = threading.Event()
+
+    def tick():  # a render is one call: redraw the clock meanwhile (tqdm draws only on update)
+        if done.wait(max(delay, 0.0)):
+            return
+        while True:
+            bar.refresh()
+            if done.wait(0.5):
+                return
+
+    ticker = threading.Thread(target=tick, daemon=True)
+    ticker.start()
+
+    def stage() -> None:
+        bar.set_postfix_str(names[min(bar.n + 1, len(names) - 1)], refresh=False)
+        bar.update(1)
+
+    try:
+        yield stage
+    finally:
+        done.set()
+        ticker.join()
+        bar.close()
 
 
 def _info(args) -> int:

@@ -9,11 +9,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .errors import GlpipeError
 from .tolerances import DEFAULT, Tolerance
+
+if TYPE_CHECKING:
+    from .frame import Frame
 
 # FLIP's default viewing condition: 67 pixels per degree (a 0.7 m distance to a 4K 32" monitor)
 FLIP_PPD = 67.0
@@ -63,6 +67,25 @@ class Comparison:
         from .report import composite_image
 
         return composite_image(self, title)
+
+    def _repr_html_(self) -> str:
+        """A notebook shows a Comparison as its verdict, its metrics and the composite."""
+        import base64
+        import html
+
+        from .frame import encode_png
+
+        verdict = "passed" if self.passed else "failed: " + "; ".join(self.failures)
+        values = self.metrics()
+        cells = "".join(f"<tr><th style='text-align:left'>{k}</th><td>{html.escape(_shown(values[k]))}</td></tr>"
+                        for k in self.METRIC_KEYS if k != "passed")
+        picture = base64.b64encode(encode_png(self.composite())).decode("ascii")
+        return (f"<div><p><b>{html.escape(' vs '.join(self.labels))}</b>: {html.escape(verdict)}</p>"
+                f"<table>{cells}</table><img src='data:image/png;base64,{picture}' alt='composite'></div>")
+
+
+def _shown(value) -> str:
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
 
 
 def _rgba(image) -> np.ndarray:
@@ -210,7 +233,8 @@ def flip_error(a_rgb: np.ndarray, b_rgb: np.ndarray, ppd: float = FLIP_PPD, diff
     return float(error.mean()), error
 
 
-def compare(a, b, tolerance: Tolerance | None = None, labels=("CPU", "GPU"), spec=None) -> Comparison:
+def compare(a: "Frame | np.ndarray", b: "Frame | np.ndarray", tolerance: Tolerance | None = None,
+            labels: tuple[str, str] = ("CPU", "GPU"), spec: tuple | None = None) -> Comparison:
     """Compare ``a`` (reference) with ``b``: Frames (colour and depth) or plain uint8 images.
 
     Renders that are compared agree almost everywhere, so the work is done at the pixels that

@@ -263,7 +263,8 @@ def face_scenes(scene, index: int) -> list:
     for face in range(6):
         forward, up = camera_for_face(face)
         camera = dataclasses.replace(scene.camera, eye=tuple(centre), target=tuple(centre + np.array(forward)), up=up,
-                                     fov_y=90.0, projection="perspective", near=min(scene.camera.near, 0.05))
+                                     fov_y=90.0, projection="perspective", near=min(scene.camera.near, 0.05),
+                                     intrinsics=None, pose=None)
         render = dataclasses.replace(scene.render, size=(size, size))
         scenes.append(dataclasses.replace(scene, render=render, camera=camera, objects=tuple(others), compare=()))
     return scenes

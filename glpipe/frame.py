@@ -20,12 +20,15 @@ class Frame:
     backend : str              "gpu" or "cpu"
     ids : (H, W) uint32 or None  the opaque object each pixel shows, object index + 1 (0: none;
                                transparent objects and 2D shapes leave it); rendered on request
+    projection : (4, 4) float64 or None  the camera's projection matrix (column vectors), which
+                               turns window z into distances: :meth:`depth_as`
     """
 
     color: np.ndarray
     depth: np.ndarray
     backend: str = ""
     ids: np.ndarray | None = None
+    projection: np.ndarray | None = None
 
     @property
     def size(self) -> tuple[int, int]:
@@ -36,18 +39,47 @@ class Frame:
         """(H, W) bool: pixels that some fragment reached (depth below the cleared 1.0)."""
         return self.depth < 1.0
 
-    def save(self, path, depth_path=None, outputs: Outputs | None = None, ids_path=None) -> None:
+    def depth_as(self, kind: str = "window") -> np.ndarray:
+        """(H, W) float32 depth as ``kind``:
+
+        - "window": GL window z in [0, 1] as the depth buffer holds it (``depth``), 1.0 = background;
+        - "linear": eye-space z distance along the view axis (-z_eye, scene units), inf = background;
+        - "distance": Euclidean distance from the eye to the surface (scene units), inf = background.
+        """
+        from .camera import DEPTH_KINDS, depth_of_kind
+
+        if kind not in DEPTH_KINDS:
+            raise GlpipeError(f"depth kind: expected one of {', '.join(DEPTH_KINDS)}, got {kind!r}")
+        if kind != "window" and self.projection is None:
+            raise GlpipeError(f"depth kind {kind!r}: this frame does not know its camera's projection "
+                              "(made by hand, not rendered): only 'window' depth")
+        return depth_of_kind(self.depth, self.projection, kind)
+
+    @property
+    def linear_depth(self) -> np.ndarray:
+        """(H, W) float32 eye-space z distance along the view axis; inf = background."""
+        return self.depth_as("linear")
+
+    @property
+    def distance(self) -> np.ndarray:
+        """(H, W) float32 Euclidean distance from the eye; inf = background."""
+        return self.depth_as("distance")
+
+    def save(self, path, depth_path=None, outputs: Outputs | None = None, ids_path=None,
+             depth_kind: str = "window") -> None:
         """Write the colour in the format its suffix names (PNG, JPEG, WebP, GIF, BMP, TIFF) and
         the depth as .npy (float32), .png (16-bit, window z times 65535) or .tif (float32):
         both whole, or neither.
 
         ``outputs``: a transaction of the caller's to add the files to (committed by it).
         ``ids_path``: the object ids (render with ids) as .npy (uint32) or a 16-bit .png.
+        ``depth_kind``: "window", "linear" or "distance" (:meth:`depth_as`); the last two as
+        .npy or .tif only (a 16-bit PNG holds [0, 1]).
         """
-        check_suffixes(path, depth_path, ids_path)
+        check_suffixes(path, depth_path, ids_path, depth_kind)
         if outputs is None:
             with Outputs() as own:
-                return self.save(path, depth_path, own, ids_path)
+                return self.save(path, depth_path, own, ids_path, depth_kind)
         outputs.check(path, depth_path, ids_path)
         if ids_path is not None:
             if self.ids is None:
@@ -55,7 +87,7 @@ class Frame:
             outputs.write_bytes(ids_path, encode_ids(self.ids, Path(ids_path).suffix or ".npy"))
         outputs.write_bytes(path, encode_image(self.color, Path(path).suffix or ".png"))
         if depth_path is not None:
-            outputs.write_bytes(depth_path, encode_depth(self.depth, Path(depth_path).suffix or ".npy"))
+            outputs.write_bytes(depth_path, encode_depth(self.depth_as(depth_kind), Path(depth_path).suffix or ".npy"))
 
     def _repr_png_(self) -> bytes:
         """The colour as PNG bytes: a notebook shows a Frame as its picture."""
@@ -71,9 +103,12 @@ DEPTH_FORMATS = (".npy", ".png", ".tif", ".tiff")
 IDS_FORMATS = (".npy", ".png")
 
 
-def check_suffixes(path, depth_path=None, ids_path=None) -> None:
+def check_suffixes(path, depth_path=None, ids_path=None, depth_kind: str = "window") -> None:
     """GlpipeError naming the file when its suffix is not a format glpipe writes (a name without
-    a suffix is PNG, or .npy for depth and ids)."""
+    a suffix is PNG, or .npy for depth and ids; distances are not a 16-bit PNG's [0, 1])."""
+    if depth_path is not None and depth_kind != "window" and Path(depth_path).suffix.lower() == ".png":
+        raise GlpipeError(f"{depth_path}: expected .npy or .tif for {depth_kind} depth (a 16-bit PNG holds window "
+                          "z in [0, 1] only)")
     if ids_path is not None and Path(ids_path).suffix.lower() not in (*IDS_FORMATS, ""):
         raise GlpipeError(f"{ids_path}: expected an object-id file suffix ({', '.join(IDS_FORMATS)})")
     if path is not None and Path(path).suffix.lower() not in (*IMAGE_FORMATS, ""):
@@ -181,6 +216,27 @@ def write_png(path, rgba: np.ndarray, outputs: Outputs | None = None) -> None:
         outputs.write_bytes(path, data)
     else:
         atomic_write(path, lambda handle: handle.write(data))
+
+
+def write_png_if_changed(path, rgba: np.ndarray) -> bool:
+    """Write (H, W, 3|4) uint8 ``rgba`` as the PNG ``path`` unless that file already holds these
+    pixels (as RGBA: a missing alpha reads as opaque), which then keeps its bytes and time stamp.
+    True when the file was written."""
+    path = Path(path)
+    if path.is_file():
+        from .textures import read_image
+
+        try:
+            old = read_image(path, "image", GlpipeError)
+        except GlpipeError:
+            old = None  # not an image we can read: replace it
+        new = np.asarray(rgba, dtype=np.uint8)
+        if new.ndim == 3 and new.shape[2] == 3:
+            new = np.concatenate([new, np.full(new.shape[:2] + (1,), 255, np.uint8)], axis=2)
+        if old is not None and old.shape == new.shape and np.array_equal(old, new):
+            return False
+    write_png(path, rgba)
+    return True
 
 
 def write_npy(path, array: np.ndarray, outputs: Outputs | None = None) -> None:

@@ -66,7 +66,7 @@ def max_lights() -> int:
 TYPE_NAMES = {
     "bool": "boolean", "int": "integer", "float": "float", "string": "string", "choice": "string",
     "vec2": "[2 floats]", "vec3": "[3 floats]", "vec4": "[4 floats]", "size": "[2 integers]",
-    "window": "[4 integers]", "points": "[[x, y], ...]", "expression": "string (expression)",
+    "window": "[4 integers]", "matrix4": "[4 [4 floats]]", "points": "[[x, y], ...]", "expression": "string (expression)",
     "file": "string (file)", "texture": "string (file or built-in)", "mesh": "string (primitive or file)",
     "table": "table", "tables": "array of tables",
 }
@@ -78,7 +78,8 @@ class Key:
 
     path      "objects.material.shininess": TOML table path, array-of-tables indices left out
     type      a TYPE_NAMES key: "float", "int", "bool", "string", "choice", "vec2" .. "vec4",
-              "size" (two positive integers), "window", "points" ((n, 2) numbers), "expression",
+              "size" (two positive integers), "window", "matrix4" (4 rows of 4 numbers), "points"
+              ((n, 2) numbers), "expression",
               "file", "texture", "mesh", "table", "tables" (an array of tables)
     default   the value the loader gives when the key is absent; None: not set
     doc       one line: what it means, and the rules the loader checks beyond type and range
@@ -179,6 +180,15 @@ ROWS: tuple[Key, ...] = tuple([
                                        "from the origin (times 2 / ortho_height) passes a tenth of a pixel at "
                                        f"256 px; above {MAX_ORTHO_HEIGHT:g}, 2 / ortho_height leaves float32's range",
          dict(low=MIN_ORTHO_HEIGHT, high=MAX_ORTHO_HEIGHT)),
+        ("intrinsics", "vec4", None, "[fx, fy, cx, cy] in pixels of render.size, OpenCV's pinhole convention: a "
+                                     "point at (x, y, z) in front of the camera (x right, y down, z forward) lands "
+                                     "at column fx x / z + cx, row fy y / z + cy, pixel centres at whole numbers, "
+                                     "row 0 the top (centred: cx = (W - 1) / 2); fx, fy > 0; replaces fov_y; "
+                                     "another size (--size) scales them",
+         dict(needs='`projection = "perspective"`', default_doc="from fov_y")),
+        ("pose", "matrix4", None, "4x4 camera-to-world matrix, rows of 4 (a rotation and a translation, last row "
+                                  "[0, 0, 0, 1]); the camera looks down its own -z with +y up, as OpenGL's eye does; "
+                                  "replaces eye, target and up", dict(default_doc="from eye, target, up")),
     ),
     *_rows(
         "lighting",

@@ -217,6 +217,8 @@ class Pass:
 class Plan:
     size: tuple
     passes: tuple
+    # (4, 4) the camera's projection: the Frame keeps it to turn window z into distances
+    projection: np.ndarray | None = None
 
     def draws(self):
         """Every draw item in execution order."""
@@ -246,7 +248,8 @@ def _plan_with_ids(scene) -> Plan:
     ids = tuple(replace(d, program=Program(d.program.vertex, "id.frag", d.program.defines), textures=(),
                         uniforms={**{k: v for k, v in d.uniforms.items() if not _sampler_uniform(k)},
                                   "u_id": np.int32(_object_index(d.label) + 1)}) for d in draws)
-    return Plan(base.size, (*base.passes, Pass("ids", IDS, base.size, ids, (0.0, 0.0, 0.0, 0.0), 1.0, format="r32f")))
+    return Plan(base.size, (*base.passes, Pass("ids", IDS, base.size, ids, (0.0, 0.0, 0.0, 0.0), 1.0, format="r32f")),
+                base.projection)
 
 
 def _object_index(label: str) -> int:
@@ -274,7 +277,7 @@ def _plan(scene) -> Plan:
                 names.append(name)
             dynamic[index] = RenderedCube(tuple(names))
     passes += _frame_passes(scene, FRAME, size, dynamic)
-    return Plan(size, tuple(passes))
+    return Plan(size, tuple(passes), camera.camera_matrices(scene.camera, size)[1])
 
 
 def _frame_passes(scene, target: str, size, dynamic: dict) -> list:

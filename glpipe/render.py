@@ -1,13 +1,20 @@
 """``glpipe.render``: one entry point for both backends."""
 from __future__ import annotations
 
+import os
+from typing import TYPE_CHECKING
+
 from .errors import GlpipeError
 from .frame import Frame
+
+if TYPE_CHECKING:
+    from .scene import Scene
 
 BACKENDS = ("gpu", "cpu")
 
 
-def render(scene, backend: str = "gpu", size=None, gl: str | None = None, ids: bool = False) -> Frame:
+def render(scene: "Scene | str | os.PathLike", backend: str = "gpu", size: tuple[int, int] | None = None,
+           gl: str | None = None, ids: bool = False) -> Frame:
     """Render ``scene`` (a Scene or a path) with ``backend``; ``size = (width, height)`` overrides.
 
     ``gl`` picks the GPU context kind ("auto", "egl", "osmesa"); the CPU backend ignores it.

@@ -9,6 +9,8 @@ key path (``objects[2].material.shininess``) and what was expected.
 from __future__ import annotations
 
 import dataclasses
+import math
+import os
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -55,6 +57,11 @@ class Camera:
     far: float = _d("camera.far")
     projection: str = _d("camera.projection")
     ortho_height: float = _d("camera.ortho_height")
+    # [fx, fy, cx, cy] in pixels of render.size (OpenCV's convention; glpipe.camera turns them
+    # into a projection); None: fov_y
+    intrinsics: tuple[float, float, float, float] | None = _d("camera.intrinsics")
+    # (4, 4) camera-to-world as rows of 4 (the loader also sets eye, target and up from it); None: look-at
+    pose: tuple[tuple[float, float, float, float], ...] | None = _d("camera.pose")
 
 
 @dataclass(frozen=True)
@@ -140,7 +147,7 @@ class SceneObject:
     mesh: str = _d("objects.mesh")
     # built-in primitive parameters, or empty for a mesh file
     params: tuple[tuple[str, Any], ...] = _d("objects.params")
-    # absolute path when ``mesh`` names a file
+    # absolute path when ``mesh`` names a file (``mesh`` is then that path as a string)
     mesh_path: Path | None = None
     translate: tuple[float, float, float] = _d("objects.translate")
     rotate: tuple[float, float, float] = _d("objects.rotate")
@@ -169,7 +176,9 @@ class Scene:
     lighting: Lighting = field(default_factory=Lighting)
     lights: tuple[Light, ...] = DEFAULT_LIGHTS
     objects: tuple[SceneObject, ...] = ()
-    path: Path | None = None
+    # the file it was read from (messages name it); not part of what the scene is: every file a
+    # scene names is held as an absolute path, so two scenes that render the same are equal
+    path: Path | None = field(default=None, compare=False)
     # [compare] overrides of glpipe.tolerances.DEFAULT, as (key, value) pairs
     compare: tuple[tuple[str, Any], ...] = ()
     environment: Environment = field(default_factory=Environment)
@@ -180,20 +189,212 @@ class Scene:
     def size(self) -> tuple[int, int]:
         return self.render.size
 
-    def with_size(self, size) -> "Scene":
-        """A copy rendered at ``size = (width, height)``."""
-        return dataclasses.replace(self, render=dataclasses.replace(self.render, size=tuple(size)))
+    def with_size(self, size: tuple[int, int]) -> "Scene":
+        """A copy rendered at ``size = (width, height)``; camera intrinsics scale with it."""
+        size = tuple(size)
+        camera = self.camera
+        if camera.intrinsics is not None and size != self.render.size:
+            from .camera import scale_intrinsics
+
+            camera = dataclasses.replace(camera, intrinsics=scale_intrinsics(camera.intrinsics, self.render.size, size))
+        return dataclasses.replace(self, render=dataclasses.replace(self.render, size=size), camera=camera)
 
     def shading_of(self, obj: SceneObject) -> str:
         return obj.shading or self.render.shading
 
     @classmethod
-    def from_dict(cls, data: dict, base=".") -> "Scene":
+    def from_dict(cls, data: dict[str, Any], base: "str | os.PathLike" = ".") -> "Scene":
         """A scene from Python data shaped as the TOML file (tables as dicts, arrays as lists,
         tuples or numpy arrays), validated by the same declaration with the same messages
         (a SceneError naming the key path). Relative files resolve against the folder ``base``;
         ``objects[k].mesh`` may also be a trimesh.Trimesh or Scene, or a dict of arrays."""
         return scene_from_dict(data, base)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scene as TOML-shaped data (what :meth:`from_dict` takes): every key whose value
+        is not its default, files as absolute paths. A mesh given as data stays the Mesh
+        object, which :meth:`to_toml` cannot write."""
+        return scene_to_dict(self)
+
+    def to_toml(self) -> str:
+        """The scene as a scene file's text: ``Scene.from_dict(tomllib.loads(s.to_toml()))``
+        equals ``s`` (files are absolute paths, so the text loads from any folder).
+
+        A mesh given as data (a trimesh or arrays) has no file to name: a SceneError naming the
+        object, whose remedy is to export the mesh (``mesh.export("part.ply")``) and name the file.
+        """
+        return toml_text(self.to_dict())
+
+    def with_keys(self, changes: dict[str, Any]) -> "Scene":
+        """A copy with some keys changed, checked as the loader checks a file (a SceneError
+        naming the key). ``changes`` maps key paths to values, e.g. ``{"camera.fov_y": 30,
+        "render.shading": "flat", "objects[0].material.diffuse": [1, 0, 0]}``; a value of None
+        removes the key (its default then applies). Relative files resolve against the scene's
+        folder. Meshes given as data are kept as they are."""
+        data = self.to_dict()
+        for key_path, value in changes.items():
+            _set_key(data, key_path, value)
+        base = self.path.parent if self.path is not None else Path(".")
+        return dataclasses.replace(scene_from_dict(data, base), path=self.path)
+
+
+# ---------------------------------------------------------------------------------------------
+# Writing: a Scene as TOML-shaped data and as TOML text
+
+
+def _differs(value, default) -> bool:
+    if isinstance(value, (tuple, list)) and isinstance(default, (tuple, list)):
+        return len(value) != len(default) or any(_differs(a, b) for a, b in zip(value, default))
+    return value != default
+
+
+def _plain_value(value):
+    """tuples as lists, paths as strings: what tomllib would give back."""
+    if isinstance(value, (tuple, list)):
+        return [_plain_value(v) for v in value]
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def _rows_of(obj, section: str, skip=(), kind: str | None = None) -> dict:
+    """The non-default values of the dataclass ``obj`` for the rows of ``section``."""
+    out = {}
+    for r in keys.section(section):
+        if r.type in ("table", "tables") or r.name in skip or (kind is not None and not r.applies_to(kind)):
+            continue
+        value = getattr(obj, r.name)
+        if value is not None and _differs(value, r.default):
+            out[r.name] = _plain_value(value)
+    return out
+
+
+def scene_to_dict(scene: Scene) -> dict:
+    """See :meth:`Scene.to_dict`."""
+    data: dict = {}
+    if scene.lights != DEFAULT_LIGHTS:
+        data["lights"] = [{"type": light.type, **_rows_of(light, "lights", skip=("type",), kind=light.type)}
+                          for light in scene.lights]
+    camera = scene.camera
+    derived = (("eye", "target", "up") if camera.pose is not None else ()) + (("fov_y",) if camera.intrinsics else ())
+    for name, value in (("render", _rows_of(scene.render, "render")), ("camera", _rows_of(camera, "camera", derived)),
+                        ("lighting", _rows_of(scene.lighting, "lighting")),
+                        ("environment", _rows_of(scene.environment, "environment")),
+                        ("clip", _rows_of(scene.clip, "clip")), ("compare", dict(scene.compare))):
+        if value:
+            data[name] = value
+    objects = []
+    for obj in scene.objects:
+        table: dict = {}
+        if obj.mesh_object is not None:
+            table["mesh"] = obj.mesh_object
+        elif obj.mesh_path is not None:
+            table["mesh"] = str(obj.mesh_path)
+        else:
+            table["mesh"] = obj.mesh
+            params = {k: _plain_value(v) for k, v in obj.params if v is not None}
+            if params:
+                table["params"] = params
+        table.update(_rows_of(obj, "objects", skip=("mesh",)))
+        material = _rows_of(obj.material, "objects.material", skip=("ambient",))
+        if _differs(obj.material.ambient, obj.material.diffuse):  # absent, k_a is k_d
+            material["ambient"] = _plain_value(obj.material.ambient)
+        if material:
+            table["material"] = material
+        objects.append(table)
+    if objects:
+        data["objects"] = objects
+    if scene.shapes:
+        data["shapes"] = [{"type": shape.type, **_rows_of(shape, "shapes", skip=("type",), kind=shape.type)}
+                          for shape in scene.shapes]
+    return data
+
+
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+
+
+def _toml_key(key: str) -> str:
+    return key if _BARE_KEY.fullmatch(key) else _toml_string(key)
+
+
+def _toml_string(text: str) -> str:
+    import json
+
+    # JSON's escapes are TOML's; DEL is a control character TOML wants escaped too
+    return json.dumps(text, ensure_ascii=False).replace("\x7f", "\\u007f")
+
+
+def _toml_value(value, where: str) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value) if isinstance(value, float) else str(value)
+    if isinstance(value, str):
+        return _toml_string(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v, f"{where}[{k}]") for k, v in enumerate(value)) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(v, f'{where}.{k}')}" for k, v in value.items()) + "}"
+    if where.endswith(".mesh"):
+        raise SceneError(f"{where}: a mesh given as data ({type(value).__name__}) has no file for a scene file to "
+                         "name: export it (e.g. trimesh's mesh.export('part.ply')) and give the file's path")
+    raise SceneError(f"{where}: cannot write a {type(value).__name__} as TOML")
+
+
+def toml_text(data: dict) -> str:
+    """TOML text of scene-shaped ``data``: top-level values, then each table and array of tables."""
+    lines: list[str] = []
+
+    def table(prefix: str, values: dict, header: str | None) -> None:
+        if header is not None:
+            lines.extend(["", header])
+        nested = []
+        for key, value in values.items():
+            where = f"{prefix}.{key}" if prefix else key
+            if isinstance(value, dict) or (isinstance(value, list) and value and all(isinstance(v, dict) for v in value)):
+                nested.append((key, value))
+            else:
+                lines.append(f"{_toml_key(key)} = {_toml_value(value, where)}")
+        for key, value in nested:
+            name = f"{prefix}.{key}" if prefix else key
+            # a header names the table's path without indices: [objects.material] is the last object's
+            header = ".".join(_toml_key(part) for part in re.sub(r"\[\d+\]", "", name).split("."))
+            if isinstance(value, dict):
+                table(name, value, f"[{header}]")
+            else:
+                for k, item in enumerate(value):
+                    table(f"{name}[{k}]", item, f"[[{header}]]")
+
+    table("", data, None)
+    return "\n".join(lines).lstrip("\n") + "\n"
+
+
+def _set_key(data: dict, key_path: str, value) -> None:
+    """Set (or, for None, remove) ``key_path`` such as ``objects[0].material.diffuse`` in ``data``."""
+    parts = re.findall(r"([^.\[\]]+)((?:\[\d+\])*)", key_path)
+    if not parts or ".".join(name + index for name, index in parts) != key_path:
+        raise SceneError(f"<with_keys>: {key_path!r}: expected a key path such as camera.fov_y or objects[0].material.diffuse")
+    node = data
+    for k, (name, index) in enumerate(parts):
+        last = k == len(parts) - 1
+        indices = [int(i) for i in re.findall(r"\d+", index)]
+        if last and not indices:
+            if value is None:
+                node.pop(name, None)
+            else:
+                node[name] = value
+            return
+        node = node.setdefault(name, [] if indices else {})
+        for n, i in enumerate(indices):
+            if not isinstance(node, list) or i >= len(node):
+                raise SceneError(f"<with_keys>: {key_path}: the scene has no {name}{index} (it has "
+                                 f"{len(node) if isinstance(node, list) else 0})")
+            if last and n == len(indices) - 1:
+                node[i] = value
+                return
+            node = node[i]
+        if not isinstance(node, dict):
+            raise SceneError(f"<with_keys>: {key_path}: {name}{index} is not a table")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -216,7 +417,7 @@ def resolve_scene_path(name) -> Path:
     return path
 
 
-def load_scene(path) -> Scene:
+def load_scene(path: "str | os.PathLike") -> Scene:
     """Read a scene file; raises :class:`SceneError` on anything unreadable or unknown."""
     from .outputs import read_input
 
@@ -257,7 +458,7 @@ def parse_scene(text: str, path: Path | str = "<scene>") -> Scene:
     return _scene_from_data(data, _Context(path, _key_lines(text)), "lights" in data)
 
 
-def scene_from_dict(data: dict, base=".") -> Scene:
+def scene_from_dict(data: dict[str, Any], base: "str | os.PathLike" = ".") -> Scene:
     """See :meth:`Scene.from_dict`."""
     if not isinstance(data, dict):
         raise SceneError(f"<dict>: expected the scene as a dict of tables, got {type(data).__name__}")
@@ -300,7 +501,7 @@ def _scene_from_data(data: dict, ctx, lights_given: bool) -> Scene:
     root = _Table(ctx, data, "")
     render = _read_render(root.table("render"))
     environment = _read_environment(root.table("environment"))
-    camera = _read_camera(root.table("camera"))
+    camera = _read_camera(root.table("camera"), render)
     lighting = _read_lighting(root.table("lighting"))
     light_tables = root.array_of_tables("lights")
     limit = keys.row("lights").count_limit
@@ -479,8 +680,35 @@ def _read_render(t: "_Table") -> RenderSettings:
     return r
 
 
-def _read_camera(t: "_Table") -> Camera:
+def _read_camera(t: "_Table", render: RenderSettings) -> Camera:
     c = Camera(**t.read_all())
+    if c.intrinsics is not None:
+        if "fov_y" in t.data:
+            t.fail("fov_y", "no fov_y with intrinsics (fy and the image height give the field of view)", t.data["fov_y"])
+        if c.projection != "perspective":
+            t.fail("intrinsics", 'projection = "perspective" (intrinsics describe a pinhole camera)',
+                   f'projection "{c.projection}" (key)')
+        if not (c.intrinsics[0] > 0 and c.intrinsics[1] > 0):
+            t.fail("intrinsics", "[fx, fy, cx, cy] with fx > 0 and fy > 0 (pixels)", list(c.intrinsics))
+        # the same bound as fov_y's: the focal length at most 1.1e4 image heights
+        from .camera import fov_y_of_intrinsics
+
+        if fov_y_of_intrinsics(c.intrinsics, render.size[1]) < keys.MIN_FOV_Y:
+            t.fail("intrinsics", f"fy at most {render.size[1] / 2 / math.tan(math.radians(keys.MIN_FOV_Y) / 2):.4g} "
+                                 f"pixels at height {render.size[1]} (the field of view of camera.fov_y's limit, "
+                                 f"{keys.MIN_FOV_Y:g} degrees)", list(c.intrinsics))
+    if c.pose is not None:
+        for key in ("eye", "target", "up"):
+            if key in t.data:
+                t.fail(key, f"no {key} with pose (the pose places and turns the camera)", t.data[key])
+        pose = tuple(tuple(row) for row in c.pose)
+        if not _rigid(pose):
+            t.fail("pose", "a camera-to-world matrix: a rotation (orthonormal columns, determinant +1) and a "
+                           "translation, last row [0, 0, 0, 1]", t.data["pose"])
+        position = tuple(row[3] for row in pose[:3])
+        # the look-at the pose is: the eye, one unit down its -z, its +y up (what sorting and BSP use)
+        c = dataclasses.replace(c, pose=pose, eye=position, up=tuple(row[1] for row in pose[:3]),
+                                target=tuple(p - row[2] for p, row in zip(position, pose[:3])))
     if c.far <= c.near:
         t.fail("far", f"a value greater than near ({c.near})", c.far)
     if _same(c.eye, c.target):
@@ -500,6 +728,20 @@ def _read_camera(t: "_Table") -> Camera:
 
 def _norm(v) -> float:
     return sum(x * x for x in v) ** 0.5
+
+
+def _rigid(pose, tolerance: float = 1e-5) -> bool:
+    """Whether rows ``pose`` (4 x 4) are a rotation and a translation (float32-rounded ones too)."""
+    if any(abs(a - b) > 1e-9 for a, b in zip(pose[3], (0.0, 0.0, 0.0, 1.0))):
+        return False
+    columns = [[pose[r][c] for r in range(3)] for c in range(3)]
+    for i in range(3):
+        for j in range(3):
+            if abs(sum(a * b for a, b in zip(columns[i], columns[j])) - (i == j)) > tolerance:
+                return False
+    x, y, z = columns
+    cross = (x[1] * y[2] - x[2] * y[1], x[2] * y[0] - x[0] * y[2], x[0] * y[1] - x[1] * y[0])
+    return sum(a * b for a, b in zip(cross, z)) > 0
 
 
 def _read_lighting(t: "_Table") -> Lighting:
@@ -624,7 +866,7 @@ def _read_object(t: "_Table", render: RenderSettings, environment: "Environment"
                                          "painter's algorithm draws opaque objects; these need the z-buffer mode)",
                                     material_table.data[key])
     obj = SceneObject(
-        mesh=mesh,
+        mesh=str(mesh_path) if mesh_path is not None else mesh,  # a file by its absolute path, as textures are
         params=params,
         mesh_path=mesh_path,
         translate=t.read("translate"),
@@ -748,6 +990,12 @@ class _Table:
             return self.size(key, d, high=r.upper)
         if kind == "points":
             return self.vec_array(key, 2, d, low=r.low, high=r.upper, max_count=r.count_limit)
+        if kind == "matrix4":
+            v = self.data.get(key)
+            if key in self.data and not (isinstance(v, list) and len(v) == 4):
+                self.fail(key, "4 rows of 4 finite numbers", v)
+            rows = self.vec_array(key, 4, d)
+            return None if rows is None else tuple(tuple(row) for row in rows)
         raise TypeError(f"{r.path}: a {kind} row is read with table() or array_of_tables()")
 
     def read_all(self, kind: str | None = None, skip=()) -> dict:

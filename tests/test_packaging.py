@@ -17,8 +17,12 @@ def test_wheel_installs_and_renders_elsewhere(tmp_path):
     wheel = next(wheel_dir.glob("glpipe-*.whl"))
     names = zipfile.ZipFile(wheel).namelist()
     for required in ("glpipe/shaders/mesh.vert", "glpipe/shaders/lighting.glsl", "glpipe/scenes/showcase.toml",
-                     "glpipe/scenes/assets/trefoil.obj", "glpipe/gpu/renderer.py"):
+                     "glpipe/scenes/assets/trefoil.obj", "glpipe/gpu/renderer.py", "glpipe/py.typed",
+                     "glpipe/pytest_plugin.py"):
         assert required in names, required
+    # the pytest plugin is found by its entry point (users' suites get render_regression)
+    entry_points = zipfile.ZipFile(wheel).read(next(n for n in names if n.endswith(".dist-info/entry_points.txt")))
+    assert "[pytest11]\nglpipe = glpipe.pytest_plugin" in entry_points.decode()
     site = tmp_path / "site"
     subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", site, wheel],
                    check=True, capture_output=True, timeout=300)

@@ -6,12 +6,14 @@ test-output/ and names it in the message.
 """
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
 import glpipe
 from glpipe.compare import compare, load_image
-from glpipe.frame import write_png
+from glpipe.frame import write_png, write_png_if_changed
 from glpipe.tolerances import DEFAULT
 from conftest import REFERENCE, SCENES, TEST_OUTPUT
 
@@ -57,7 +59,7 @@ def test_against_approved_image(gpu, path, regen_reference):
     frames = {"gpu": gpu.render(scene), "cpu": glpipe.render(scene, backend="cpu")}
     if regen_reference:
         REFERENCE.mkdir(exist_ok=True)
-        write_png(approved, frames["gpu"].color)
+        write_png_if_changed(approved, frames["gpu"].color)  # unchanged pixels: the file stays as it is
     assert approved.exists(), f"no approved image {approved}: run pytest --regen-reference"
     reference = load_image(approved)
     for backend, frame in frames.items():
@@ -68,6 +70,22 @@ def test_against_approved_image(gpu, path, regen_reference):
 
 def test_every_scene_has_an_approved_image():
     assert sorted(p.stem for p in REFERENCE.glob("*.png")) == sorted(p.stem for p in SCENE_FILES)
+
+
+def test_regen_leaves_an_image_whose_pixels_did_not_change_untouched(gpu, tmp_path):
+    scene = glpipe.load_scene(SCENES / "phong_sphere.toml").with_size((24, 24))
+    color = gpu.render(scene).color
+    path = tmp_path / "approved.png"
+    assert write_png_if_changed(path, color)
+    before = (path.read_bytes(), path.stat().st_mtime_ns)
+    os.utime(path, ns=(before[1] - 10**9, before[1] - 10**9))  # a second older: a rewrite would show
+    stamp = path.stat().st_mtime_ns
+    assert not write_png_if_changed(path, gpu.render(scene).color)
+    assert path.read_bytes() == before[0] and path.stat().st_mtime_ns == stamp
+    changed = color.copy()
+    changed[5, 5, 0] ^= 1
+    assert write_png_if_changed(path, changed)
+    assert np.array_equal(load_image(path), changed) and path.stat().st_mtime_ns != stamp
 
 
 def test_failure_writes_the_composite(gpu, tmp_path, monkeypatch):

@@ -163,7 +163,7 @@ def execute(the_plan, evidence=None) -> Frame:
     framebuffer = targets[FRAME]
     ids = targets[IDS].ids[::-1] if IDS in targets else None
     # GL's rows start at the bottom; a Frame's row 0 is the top of the picture
-    return Frame(framebuffer.color[::-1], fixed_to_depth(framebuffer.depth)[::-1], "cpu", ids)
+    return Frame(framebuffer.color[::-1], fixed_to_depth(framebuffer.depth)[::-1], "cpu", ids, the_plan.projection)
 
 
 def run_pass(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | None = None) -> None:

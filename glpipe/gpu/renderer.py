@@ -93,7 +93,7 @@ class GpuRenderer:
         if ids is not None:
             ids = ids.reshape(height, width)[::-1].astype(np.uint32)
         # GL's rows start at the bottom; a Frame's row 0 is the top of the picture
-        return Frame(color[::-1], depth[::-1], "gpu", ids)
+        return Frame(color[::-1], depth[::-1], "gpu", ids, the_plan.projection)
 
     def _run_pass(self, p: Pass, rendered: dict):
         fbo = self.target(tuple(p.size), p.format)
