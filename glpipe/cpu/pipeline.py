@@ -176,7 +176,8 @@ def execute(the_plan, evidence=None, inputs: dict | None = None) -> Frame:
     framebuffer = targets[FRAME]
     ids = targets[IDS].ids[::-1] if IDS in targets else None
     # GL's rows start at the bottom; a Frame's row 0 is the top of the picture
-    return Frame(framebuffer.color[::-1], fixed_to_depth(framebuffer.depth)[::-1], "cpu", ids, offscreen or None)
+    return Frame(framebuffer.color[::-1], fixed_to_depth(framebuffer.depth)[::-1], "cpu", ids, the_plan.projection,
+                 offscreen or None)
 
 
 def run_pass(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | None = None) -> None:

@@ -91,7 +91,7 @@ class GpuRenderer:
         ids = rendered.get(IDS)
         if ids is not None:
             ids = ids.reshape(height, width)[::-1].astype(np.uint32)
-        return Frame(frame.color, frame.depth, "gpu", ids, offscreen or None)
+        return Frame(frame.color, frame.depth, "gpu", ids, the_plan.projection, offscreen or None)
 
     @staticmethod
     def _read_frame(fbo, size, color=None) -> Frame:
