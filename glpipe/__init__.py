@@ -5,12 +5,12 @@
 >>> frame = glpipe.render(scene, backend="gpu")   # Frame: .color (H, W, 4) uint8, .depth (H, W) float32
 """
 from .compare import Comparison, compare
-from .errors import ContextError, GlpipeError, SceneError, ShaderError
+from .errors import ContextError, GlpipeError, GlpipeWarning, SceneError, ShaderError
 from .frame import Frame
 from .render import render
 from .scene import Scene, load_scene, parse_scene
 
-__all__ = ["Comparison", "ContextError", "Frame", "Playground", "compare", "GlpipeError", "Scene", "SceneError", "ShaderError", "load_scene",
+__all__ = ["Comparison", "ContextError", "Frame", "Playground", "compare", "GlpipeError", "GlpipeWarning", "Scene", "SceneError", "ShaderError", "load_scene",
            "parse_scene", "render"]
 __version__ = "0.1.0"
 

@@ -200,7 +200,8 @@ def _progress(items: list, desc: str, unit: str):
         return items
     from tqdm import tqdm
 
-    return tqdm(items, desc=desc, unit=unit, leave=False, file=sys.stderr)
+    # every item drawn (items are whole scenes): the bar's last state shows even when it went quickly
+    return tqdm(items, desc=desc, unit=unit, leave=False, file=sys.stderr, mininterval=0)
 
 
 def _make_folder(folder: Path) -> None:
@@ -584,6 +585,7 @@ def main(argv=None) -> int:
     except Exception as exc:  # argparse turns only its own errors into exit 2; anything else is a bug
         return _internal_error(exc, "--debug" in (sys.argv[1:] if argv is None else argv))
     install_signal_handlers()  # SIGTERM / SIGINT remove the temporary files of writes in flight
+    _one_line_warnings()
     try:
         code = _interruptible(COMMANDS[args.command], args)
         return 130 if interrupted() and args.command != "play" else code
@@ -603,6 +605,23 @@ def main(argv=None) -> int:
 
 
 INTERNAL_ERROR = 3
+
+
+def _one_line_warnings() -> None:
+    """glpipe's own warnings (GlpipeWarning) as one line on stderr each, ``glpipe: warning: ...``."""
+    import warnings
+
+    from .errors import GlpipeWarning
+
+    shown = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, GlpipeWarning):
+            print(f"glpipe: warning: {message}", file=sys.stderr, flush=True)
+        else:
+            shown(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
 
 
 def _interruptible(command, args) -> int:

@@ -17,6 +17,10 @@ import numpy as np
 from .errors import SceneError
 
 FACE_NAMES = ("px", "nx", "py", "ny", "pz", "nz")
+# the names a folder's six faces may have, each in GL's order +X, -X, +Y, -Y, +Z, -Z: glpipe's,
+# three.js's and LearnOpenGL's (whose front is +Z); any image format Pillow reads
+FACE_NAMINGS = (FACE_NAMES, ("posx", "negx", "posy", "negy", "posz", "negz"),
+                ("right", "left", "top", "bottom", "front", "back"))
 BUILTIN_CUBEMAPS = ("gradient_sky", "debug_faces")
 
 # the spec's table 8.19: for each face, (major axis, sign, sc = (axis, sign), tc = (axis, sign))
@@ -129,14 +133,9 @@ def load_cubemap(source) -> CubeMap:
         return {"gradient_sky": gradient_sky, "debug_faces": debug_faces}[source]()
     path = Path(source)
     if path.is_dir():
-        faces = []
-        for name in FACE_NAMES:
-            # a face that is a FIFO or a device is found too, so that reading it refuses it by name
-            found = sorted(p for p in path.iterdir() if p.stem.lower() == name and not p.is_dir())
-            if not found:
-                raise SceneError(f"{path}: cube map face {name} missing: expected images named px, nx, py, ny, pz, nz")
-            faces.append(_read_image(found[0]))
-        names = [f"{n} {f.shape[1]}x{f.shape[0]}" for n, f in zip(FACE_NAMES, faces)]
+        naming, files = _face_files(path)
+        faces = [_read_image(f) for f in files]
+        names = [f"{n} {f.shape[1]}x{f.shape[0]}" for n, f in zip(naming, faces)]
         if any(f.shape[0] != f.shape[1] for f in faces):
             raise SceneError(f"{path}: cube map faces must be square, got {', '.join(names)}")
         if len({f.shape for f in faces}) != 1:
@@ -159,6 +158,27 @@ def load_cubemap(source) -> CubeMap:
         raise SceneError(f"{path}: a single cube map image must be a cross, 4:3 (horizontal) or 3:4 (vertical) "
                          f"with square faces, got {w}x{h}")
     return CubeMap(tuple(np.ascontiguousarray(f) for f in faces), path.name)
+
+
+def _face_files(folder: Path) -> tuple[tuple, list]:
+    """(the naming, the six files +X .. -Z) of a cube-map folder: the first of FACE_NAMINGS whose
+    six names all have a file (any suffix, any case); SceneError listing every name looked for."""
+    # a face that is a FIFO or a device is found too, so that reading it refuses it by name
+    by_stem = {}
+    for p in sorted(folder.iterdir()):
+        if not p.is_dir():
+            by_stem.setdefault(p.stem.lower(), p)
+    for naming in FACE_NAMINGS:
+        if all(name in by_stem for name in naming):
+            return naming, [by_stem[name] for name in naming]
+    nearest = max(FACE_NAMINGS, key=lambda naming: sum(name in by_stem for name in naming))
+    for name in nearest:
+        if name in by_stem:
+            _read_image(by_stem[name])  # a face there but unreadable (a FIFO, not an image) is named first
+    missing = [name for name in nearest if name not in by_stem]
+    looked_for = "; ".join(" ".join(naming) for naming in FACE_NAMINGS)
+    raise SceneError(f"{folder}: cube map face{'s' if len(missing) > 1 else ''} {', '.join(missing)} missing: expected "
+                     f"six images (any format Pillow reads) named {looked_for}")
 
 
 @dataclass(frozen=True, eq=False)

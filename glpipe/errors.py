@@ -21,3 +21,8 @@ class ShaderError(GlpipeError):
 
 class ContextError(GlpipeError):
     """No OpenGL context could be created, or the request exceeds its limits."""
+
+
+class GlpipeWarning(UserWarning):
+    """Something in the input that renders, but probably not as meant (a mesh wound inside out).
+    The CLI prints each as one line on stderr."""

@@ -34,6 +34,8 @@ LINE_ALGORITHMS = ("bresenham", "dda")
 FILL_RULES = ("even-odd", "non-zero")
 CURVE_METHODS = ("sign", "distance")
 CLIP_ALGORITHMS = ("sutherland-hodgman", "cohen-sutherland")
+ALPHA_MODES = ("auto", "opaque", "mask", "blend")
+WINDINGS = ("auto", "keep", "reverse")
 
 # --- limits, each checked at load (exit 2 naming the key) ---------------------------------------
 MAX_SIZE = 16384               # pixels per side of render.size; the GPU's own limit is checked at render
@@ -218,18 +220,25 @@ ROWS: tuple[Key, ...] = tuple([
          dict(scalar_ok=True)),
         ("shading", "choice", None, "overrides render.shading for this object",
          dict(choices=SHADING_MODES, default_doc="render.shading")),
+        ("winding", "choice", "auto", "the mesh's faces: auto: as given, with a one-line warning when a mesh "
+                                      "file's or trimesh object's are wound against its vertex normals or its "
+                                      "signed volume is negative; keep: as given, no warning; reverse: every face "
+                                      "turned round (the normals follow)", dict(choices=WINDINGS)),
         ("material", "table", None, "the [objects.material] table below", dict(default_doc="the defaults below")),
     ),
     *_rows(
         "objects.material",
-        ("ambient", "vec3", (0.8, 0.8, 0.8), "k_a, scaled by the texture", dict(default_doc="the diffuse colour")),
-        ("diffuse", "vec3", (0.8, 0.8, 0.8), "k_d, scaled by the texture"),
+        ("ambient", "vec3", (0.8, 0.8, 0.8), "k_a, scaled by the vertex colour and the texture",
+         dict(default_doc="the diffuse colour")),
+        ("diffuse", "vec3", (0.8, 0.8, 0.8), "k_d, scaled by the vertex colour and the texture",
+         dict(default_doc="`[0.8, 0.8, 0.8]`, or the mesh file's colour (glTF baseColorFactor, MTL Kd)")),
         ("specular", "vec3", (0.5, 0.5, 0.5), "k_s, scaled by the specular map"),
         ("shininess", "float", 32.0, "n, the specular exponent", dict(uniform="u_shininess", low=0.0)),
         ("emission", "vec3", (0.0, 0.0, 0.0), "light the surface gives off itself, added to the lit colour",
          dict(uniform="u_emission", define="HAS_EMISSION", low=0.0)),
         ("texture", "texture", None, "an image (PNG, JPEG, ...) relative to the scene file, or a built-in: "
-                                     "checker, uv_grid"),
+                                     "checker, uv_grid", dict(default_doc="none, or the mesh file's (glTF "
+                                                                          "baseColorTexture, MTL map_Kd)")),
         ("texture_filter", "choice", "mipmap", "nearest, linear, or mipmap (trilinear)",
          dict(choices=TEXTURE_FILTERS)),
         ("texture_wrap", "choice", "repeat", "texture coordinates outside [0, 1]", dict(choices=TEXTURE_WRAPS)),
@@ -240,7 +249,14 @@ ROWS: tuple[Key, ...] = tuple([
          dict(needs=_PHONG)),
         ("bump_scale", "float", 1.0, "how far the bump map tilts the normal", dict(uniform="u_bump_scale")),
         ("opacity", "float", 1.0, "below 1: transparent (the texture's alpha multiplies it)",
-         dict(uniform="u_opacity", low=0.0, high=1.0)),
+         dict(uniform="u_opacity", low=0.0, high=1.0, default_doc="`1.0`, or the mesh file's alpha")),
+        ("alpha_mode", "choice", "auto", "alpha = opacity x vertex alpha x texture alpha; opaque: ignored; mask: "
+                                         "fragments with alpha below alpha_cutoff discarded, the rest opaque; blend: "
+                                         "blended over what is behind; auto: blend when opacity < 1, else mask when "
+                                         "the texture or vertex colours hold an alpha below 1, else opaque",
+         dict(choices=ALPHA_MODES, default_doc='`"auto"`, or the glTF file\'s alphaMode')),
+        ("alpha_cutoff", "float", 0.5, "the alpha test's threshold (alpha_mode mask)",
+         dict(uniform="u_alpha_cutoff", low=0.0, high=1.0, default_doc="`0.5`, or the glTF file's alphaCutoff")),
         ("reflectivity", "float", 0.0, "share of the environment seen along R = reflect(-V, N)",
          dict(uniform="u_reflectivity", low=0.0, high=1.0, needs=_PHONG + ' and `[environment] cubemap` or `environment = "scene"`')),
         ("environment", "choice", None, "scene: a dynamic cube map, six 90-degree views from the object's centre",
@@ -256,8 +272,10 @@ ROWS: tuple[Key, ...] = tuple([
     ),
     *_rows(
         "environment",
-        ("cubemap", "texture", None, "a folder of px nx py ny pz nz images, one cross-layout image (4:3 or 3:4), "
-                                     "or a built-in: gradient_sky, debug_faces"),
+        ("cubemap", "texture", None, "a folder of six images (any format Pillow reads) named px nx py ny pz nz, "
+                                     "posx negx posy negy posz negz, or right left top bottom front back (front "
+                                     "is +Z); one cross-layout image (4:3 or 3:4); or a built-in: gradient_sky, "
+                                     "debug_faces"),
         ("background", "bool", True, "draw the environment behind the scene (a skybox)"),
     ),
     *_rows(

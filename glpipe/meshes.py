@@ -30,6 +30,10 @@ class Mesh:
     normals: np.ndarray
     uvs: np.ndarray
     faces: np.ndarray
+    # what a mesh file says of its surface: (n, 4) float32 RGBA vertex colours in [0, 1], and
+    # its material (colour, texture, alpha mode); None where it says nothing
+    colors: np.ndarray | None = None
+    file_material: "FileMaterial | None" = None
 
     @functools.cached_property
     def face_normals(self) -> np.ndarray:
@@ -87,8 +91,14 @@ class Mesh:
         centroid (faces None: corner 3i + k is corner k of face i)."""
         if flat:
             f = self.flat
-            return {"a_position": f.positions, "a_normal": f.normals, "a_centroid": f.centroids, "a_uv": f.uvs}, None
-        return {"a_position": self.positions, "a_normal": self.normals, "a_uv": self.uvs}, self.faces
+            out = {"a_position": f.positions, "a_normal": f.normals, "a_centroid": f.centroids, "a_uv": f.uvs}
+            if f.colors is not None:
+                out["a_color"] = f.colors
+            return out, None
+        out = {"a_position": self.positions, "a_normal": self.normals, "a_uv": self.uvs}
+        if self.colors is not None:
+            out["a_color"] = self.colors
+        return out, self.faces
 
     @functools.cached_property
     def flat(self) -> "FlatMesh":
@@ -99,6 +109,7 @@ class Mesh:
             normals=np.ascontiguousarray(np.repeat(self.face_normals, 3, axis=0)),
             centroids=np.ascontiguousarray(np.repeat(self.face_centroids, 3, axis=0)),
             uvs=np.ascontiguousarray(self.uvs[corners]),
+            colors=None if self.colors is None else np.ascontiguousarray(self.colors[corners]),
         )
 
 
@@ -110,9 +121,26 @@ class FlatMesh:
     normals: np.ndarray
     centroids: np.ndarray
     uvs: np.ndarray
+    colors: np.ndarray | None = None
 
 
-def _make(positions, normals, uvs, faces, orient=True) -> Mesh:
+@dataclass(frozen=True, eq=False)
+class FileMaterial:
+    """What a mesh file says of its surface, before the scene's material keys (which override it).
+
+    color        : (4,) float RGBA in [0, 1], glTF's baseColorFactor or MTL's Kd; None: not said
+    texture      : glpipe.textures.Texture, glTF's baseColorTexture (embedded or not) or MTL's map_Kd
+    alpha_mode   : "opaque" | "mask" | "blend" (glTF's alphaMode); None: not said
+    alpha_cutoff : glTF's alphaCutoff; None: not said
+    """
+
+    color: tuple | None = None
+    texture: object = None
+    alpha_mode: str | None = None
+    alpha_cutoff: float | None = None
+
+
+def _make(positions, normals, uvs, faces, orient=True, colors=None, file_material=None) -> Mesh:
     positions = np.ascontiguousarray(positions, dtype=np.float32)
     normals = np.asarray(normals, dtype=np.float64)
     length = np.linalg.norm(normals, axis=1, keepdims=True)
@@ -125,7 +153,9 @@ def _make(positions, normals, uvs, faces, orient=True) -> Mesh:
         agreement = np.einsum("ij,ij->i", cross, normals[faces].sum(axis=1).astype(np.float64))
         if agreement.sum() < 0:
             faces = np.ascontiguousarray(faces[:, ::-1])
-    return Mesh(positions, normals, np.ascontiguousarray(uvs, dtype=np.float32), faces)
+    if colors is not None:
+        colors = np.ascontiguousarray(colors, dtype=np.float32)
+    return Mesh(positions, normals, np.ascontiguousarray(uvs, dtype=np.float32), faces, colors, file_material)
 
 
 def _grid_faces(nu: int, nv: int, offset: int = 0) -> np.ndarray:
@@ -314,18 +344,22 @@ def validate_params(mesh: str, table) -> tuple:
 
 
 @functools.lru_cache(maxsize=64)
-def load_mesh(name: str, params: tuple = (), path: Path | None = None) -> Mesh:
+def load_mesh(name: str, params: tuple = (), path: Path | None = None, winding: str = "auto") -> Mesh:
     """The mesh for a primitive name and its params, or for a mesh file; cached by arguments."""
     if path is None:
         builder, _ = PRIMITIVES[name]
-        return builder(**dict(params))
-    return load_mesh_file(path)
+        mesh = builder(**dict(params))
+        if winding == "reverse":  # a primitive is never inside out, unless asked to be
+            return _make(mesh.positions, -mesh.normals, mesh.uvs, mesh.faces[:, ::-1], orient=False)
+        return mesh
+    return load_mesh_file(path, winding)
 
 
-def mesh_from_object(value, where: str) -> Mesh:
+def mesh_from_object(value, where: str, winding: str = "auto") -> Mesh:
     """A glpipe Mesh from Python data: a trimesh.Trimesh or trimesh.Scene (merged in world space;
-    its UVs kept), or a dict of arrays: positions (n, 3), faces (m, 3) and optionally uvs (n, 2)
-    and normals (n, 3). SceneError naming ``where`` for anything else."""
+    its UVs, vertex colours and material kept), or a dict of arrays: positions (n, 3), faces
+    (m, 3) and optionally uvs (n, 2) and normals (n, 3). SceneError naming ``where`` for
+    anything else."""
     if isinstance(value, Mesh):
         return value
     if isinstance(value, dict):
@@ -352,15 +386,15 @@ def mesh_from_object(value, where: str) -> Mesh:
         if isinstance(value, trimesh.Scene):
             value = value.to_geometry() if hasattr(value, "to_geometry") else value.dump(concatenate=True)
         if isinstance(value, trimesh.Trimesh) and len(value.faces):
-            uv = getattr(value.visual, "uv", None)
-            uvs = np.zeros((len(value.vertices), 2)) if uv is None or len(uv) != len(value.vertices) else uv
-            return _make(value.vertices, value.vertex_normals, uvs, value.faces, orient=False)
+            return _from_trimesh(value, where.split(": ")[-1], winding)
     raise SceneError(f"{where}: expected a primitive's name, a mesh file, a trimesh.Trimesh or Scene, or a dict of "
                      f"arrays, got {type(value).__name__}")
 
 
-def load_mesh_file(path: Path) -> Mesh:
-    """OBJ, PLY, STL, OFF, glTF or GLB through trimesh; a glTF scene's meshes are merged in world space."""
+def load_mesh_file(path: Path, winding: str = "auto") -> Mesh:
+    """OBJ, PLY, STL, OFF, glTF or GLB through trimesh; a glTF scene's meshes are merged in world
+    space. Vertex colours, the glTF material (baseColorFactor, baseColorTexture, alphaMode,
+    alphaCutoff) and the OBJ's MTL (Kd, map_Kd) are kept."""
     import trimesh  # heavy: imported only when a scene names a mesh file
 
     try:
@@ -369,6 +403,164 @@ def load_mesh_file(path: Path) -> Mesh:
         raise SceneError(f"{path}: cannot read mesh: {exc}".splitlines()[0]) from None
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise SceneError(f"{path}: cannot read mesh: no triangles found")
+    mtl = _mtl_says(path) if path.suffix.lower() == ".obj" else None
+    return _from_trimesh(loaded, str(path), winding, mtl)
+
+
+def _from_trimesh(loaded, name: str, winding: str, mtl: "tuple[bool, bool] | None" = None) -> Mesh:
+    """A glpipe Mesh of a trimesh.Trimesh with its visuals. ``mtl``: for an OBJ file, (it names
+    an MTL, that MTL gives Kd); trimesh gives any OBJ a material, made up where the file has none."""
     uv = getattr(loaded.visual, "uv", None)
-    uvs = np.zeros((len(loaded.vertices), 2)) if uv is None or len(uv) != len(loaded.vertices) else uv
-    return _make(loaded.vertices, loaded.vertex_normals, uvs, loaded.faces, orient=False)
+    has_uv = uv is not None and len(uv) == len(loaded.vertices)
+    uvs = uv if has_uv else np.zeros((len(loaded.vertices), 2))
+    colors, material = _trimesh_visuals(loaded.visual, len(loaded.vertices), has_uv, name, mtl)
+    positions, normals, faces = loaded.vertices, loaded.vertex_normals, loaded.faces
+    if winding == "reverse":
+        faces = np.ascontiguousarray(np.asarray(faces)[:, ::-1])
+        if _normals_agreement(positions, normals, faces) < 0:
+            normals = -np.asarray(normals)  # the normals follow the faces they belong to
+    elif winding == "auto":
+        problem = winding_problem(positions, normals, faces)
+        if problem is not None:
+            import warnings
+
+            from .errors import GlpipeWarning
+
+            warnings.warn(GlpipeWarning(f"{name}: {problem}: it may render inside out (objects.winding = "
+                                        '"reverse" turns every face round, "keep" draws it as it is)'), stacklevel=2)
+    return _make(positions, normals, uvs, faces, orient=False, colors=colors, file_material=material)
+
+
+def _trimesh_visuals(visual, count: int, has_uv: bool, name: str, mtl):
+    """((n, 4) float32 vertex colours or None, FileMaterial or None) of a trimesh visual."""
+    colors = None
+    raw = visual.vertex_colors if getattr(visual, "kind", None) == "vertex" else None
+    if raw is None and hasattr(visual, "vertex_attributes"):
+        raw = dict(visual.vertex_attributes).get("color")  # COLOR_0 beside a texture
+    if raw is not None and len(raw) == count:
+        raw = np.asarray(raw)
+        colors = raw.astype(np.float32) / np.float32(255) if raw.dtype == np.uint8 else np.clip(raw, 0, 1)
+        if colors.shape[1] == 3:
+            colors = np.concatenate([colors, np.ones((count, 1), np.float32)], axis=1)
+        colors = colors.astype(np.float32)
+    material = getattr(visual, "material", None)
+    kind = type(material).__name__
+    if kind == "PBRMaterial":
+        factor = material.baseColorFactor
+        color = (1.0, 1.0, 1.0, 1.0) if factor is None else _unit_color(factor)
+        mode = str(material.alphaMode).lower() if material.alphaMode is not None else None
+        return colors, FileMaterial(color, _file_texture(material.baseColorTexture, has_uv, name),
+                                    mode if mode in ("opaque", "mask", "blend") else None,
+                                    None if material.alphaCutoff is None else float(material.alphaCutoff))
+    if kind == "SimpleMaterial":
+        if mtl is not None and not mtl[0]:
+            return colors, None  # an OBJ without an MTL: trimesh's placeholder material
+        if mtl is None and _placeholder(material):
+            return colors, None
+        gives_kd = mtl is None or mtl[1]
+        color = _unit_color(material.diffuse) if gives_kd and material.diffuse is not None else None
+        texture = _file_texture(material.image, has_uv, name)
+        if color is None and texture is None:
+            return colors, None
+        return colors, FileMaterial(color, texture)
+    return colors, None
+
+
+def _unit_color(value) -> tuple:
+    """RGBA in [0, 1] of trimesh's colour (uint8 0..255, or floats already in [0, 1])."""
+    v = np.asarray(value, dtype=np.float64).reshape(-1)
+    if np.asarray(value).dtype.kind in "ui" or v.max(initial=0) > 1.0:
+        v = v / 255.0
+    v = np.concatenate([v[:4], np.ones(max(0, 4 - len(v)))])
+    return tuple(float(x) for x in np.clip(v, 0.0, 1.0))
+
+
+def _placeholder(material) -> bool:
+    """trimesh's made-up material of a mesh without one: a 2x2 image of one colour."""
+    image = getattr(material, "image", None)
+    if image is None or tuple(image.size) != (2, 2):
+        return False
+    pixels = np.asarray(image.convert("RGBA")).reshape(-1, 4)
+    return bool((pixels == pixels[0]).all())
+
+
+def _file_texture(image, has_uv: bool, name: str):
+    """A glpipe Texture of a PIL image a mesh file holds (None without one or without UVs)."""
+    if image is None or not has_uv:
+        return None
+    from .textures import MAX_IMAGE_SIDE, texture_from_rgba
+
+    if max(image.size) > MAX_IMAGE_SIDE:
+        raise SceneError(f"{name}: its texture is {image.size[0]}x{image.size[1]}, expected at most {MAX_IMAGE_SIDE} "
+                         "pixels per side (the GL texture limit)")
+    return texture_from_rgba(np.asarray(image.convert("RGBA")), f"{Path(name).name}:texture")
+
+
+def _mtl_says(path: Path) -> tuple[bool, bool]:
+    """(the OBJ names an MTL file, one of its MTLs gives a Kd line)."""
+    import re
+
+    try:
+        text = path.read_bytes()
+    except OSError:
+        return False, False
+    libraries = re.findall(rb"^[ \t]*mtllib[ \t]+(.+?)[ \t\r]*$", text, re.M)
+    kd = False
+    for library in libraries:
+        try:
+            mtl = (path.parent / library.decode("utf-8", "replace")).read_bytes()
+        except OSError:
+            continue
+        kd = kd or re.search(rb"^[ \t]*Kd[ \t]", mtl, re.M) is not None
+    return bool(libraries), kd
+
+
+def _normals_agreement(positions, normals, faces) -> float:
+    """Sum over faces of (twice the area times) the winding's normal dotted with the corners' normals."""
+    p = np.asarray(positions, dtype=np.float64)[np.asarray(faces)]
+    cross = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    return float(np.einsum("ij,ij->i", cross, np.asarray(normals, np.float64)[np.asarray(faces)].sum(axis=1)).sum())
+
+
+def signed_volume(positions, faces) -> tuple[float, float, bool]:
+    """(V, A, closed) of a mesh: V the sum of the signed volumes of the tetrahedra from the vertex
+    centroid to each face (a closed mesh's volume, positive when its faces are counter-clockwise
+    seen from outside), A the sum of their absolute volumes, and whether the mesh is closed: with
+    vertices at equal positions merged, every directed edge a -> b has exactly one twin b -> a."""
+    p = np.asarray(positions, dtype=np.float64)
+    faces = np.asarray(faces)
+    q = p[faces] - p.mean(axis=0)
+    tetra = np.einsum("ij,ij->i", q[:, 0], np.cross(q[:, 1], q[:, 2])) / 6.0
+    _, ids = np.unique(p, axis=0, return_inverse=True)
+    f = ids.reshape(-1)[faces]
+    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])]
+    n = int(ids.max()) + 1 if len(ids) else 0
+    edges = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    forward = np.sort(edges[:, 0] * n + edges[:, 1])
+    backward = np.sort(edges[:, 1] * n + edges[:, 0])
+    closed = bool(len(f)) and not (np.diff(forward) == 0).any() and np.array_equal(forward, backward)
+    return float(tetra.sum()), float(np.abs(tetra).sum()), closed
+
+
+# an open mesh is called inside out when its negatively wound volume outweighs the positive by
+# this share of the whole: a bunny with holes in its base, not a terrain or a flat quad (V ~ 0)
+OPEN_MESH_INSIDE_OUT = 0.5
+
+
+def winding_problem(positions, normals, faces) -> str | None:
+    """Why a mesh looks wound against itself, or None.
+
+    1. The faces' winding against the vertex normals, summed over the mesh and weighted by area
+       (trimesh objects with normals of their own; a file's normals are recomputed from its faces).
+    2. The signed volume about the centroid (``signed_volume``): negative for a closed mesh, or
+       below -OPEN_MESH_INSIDE_OUT times the absolute volume for an open one, means faces
+       clockwise seen from outside. Normals computed from such a winding agree with it, so this
+       is the test that finds a clockwise file without normals.
+    """
+    if _normals_agreement(positions, normals, faces) < 0:
+        return "its faces are wound against its vertex normals"
+    volume, absolute, closed = signed_volume(positions, faces)
+    if volume < 0 and (closed or volume < -OPEN_MESH_INSIDE_OUT * absolute):
+        return (f"{'its' if closed else 'most of its'} faces are wound clockwise seen from outside (signed "
+                f"volume {volume:.3g}{'' if closed else f' of {absolute:.3g}'})")
+    return None

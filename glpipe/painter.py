@@ -20,13 +20,15 @@ MAX_TRIANGLES = 4000  # the tree is built in Python: the painter's mode is for s
 FACE_BITS = 24
 
 # per-vertex attributes carried through the cuts: object-space position, normal, uv, and the
-# original face's centroid and normal (flat shading keeps the face it came from)
+# original face's centroid and normal (flat shading keeps the face it came from), and the
+# vertex colour (white where the mesh has none)
 POSITION, NORMAL, UV, CENTROID, FACE_NORMAL = slice(0, 3), slice(3, 6), slice(6, 8), slice(8, 11), slice(11, 14)
+COLOR = slice(14, 18)
 
 
 @dataclass(frozen=True, eq=False)
 class Run:
-    """Triangles of one object in drawing order: attributes (m * 3, 14) float64, object index."""
+    """Triangles of one object in drawing order: attributes (m * 3, 18) float64, object index."""
 
     object_index: int
     attributes: np.ndarray
@@ -46,11 +48,12 @@ def scene_polygons(scene) -> list:
         mesh = obj.load_mesh()
         model = model_matrix(obj.translate, obj.rotate, obj.scale)
         world = (np.concatenate([mesh.positions, np.ones((len(mesh.positions), 1))], axis=1) @ model.T)[:, :3]
+        colors = mesh.colors if mesh.colors is not None else np.ones((len(mesh.positions), 4), np.float32)
         for face_index, face in enumerate(mesh.faces):
             attributes = np.concatenate([
                 mesh.positions[face], mesh.normals[face], mesh.uvs[face],
                 np.repeat(mesh.face_centroids[face_index][None], 3, axis=0),
-                np.repeat(mesh.face_normals[face_index][None], 3, axis=0)], axis=1).astype(np.float64)
+                np.repeat(mesh.face_normals[face_index][None], 3, axis=0), colors[face]], axis=1).astype(np.float64)
             p = bsp.Polygon(world[face], (index << FACE_BITS) | face_index, attributes)
             if np.linalg.norm(np.cross(p.vertices[1] - p.vertices[0], p.vertices[2] - p.vertices[0])) > 0:
                 polygons.append(p)
@@ -86,4 +89,5 @@ def run_attributes(run: Run, shading: str) -> dict:
     a = run.attributes.astype(np.float32)
     normal = a[:, FACE_NORMAL] if shading == "flat" else a[:, NORMAL]
     return {"a_position": np.ascontiguousarray(a[:, POSITION]), "a_normal": np.ascontiguousarray(normal),
-            "a_uv": np.ascontiguousarray(a[:, UV]), "a_centroid": np.ascontiguousarray(a[:, CENTROID])}
+            "a_uv": np.ascontiguousarray(a[:, UV]), "a_centroid": np.ascontiguousarray(a[:, CENTROID]),
+            "a_color": np.ascontiguousarray(a[:, COLOR])}

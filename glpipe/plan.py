@@ -20,7 +20,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import camera, keys, painter
-from .constants import MAX_LAYERS, SOLID_IDS, TEXTURE_UNITS
+from .constants import ALPHA_IDS, MAX_LAYERS, SOLID_IDS, TEXTURE_UNITS
 from .environment import face_scenes, load_cubemap, load_volume
 from .lighting import light_arrays, material_terms
 from .order import draw_order
@@ -350,12 +350,14 @@ class _ObjectDraws:
         if m.reflectivity > 0:
             reflection = self.dynamic.get(index) if m.environment == "scene" else self.environment
         shading = scene.shading_of(obj)
+        mesh = obj.load_mesh()
         defines = {SHADING_DEFINES[shading]: 1, "LIGHT_COUNT": lights.count, "POINT_LIGHT_MASK": lights.point_mask,
                    "ATTENUATION": lights.attenuation, "BLINN": "true" if lights.blinn else "false",
                    "HAS_TEXTURE": int(m.texture is not None), "HAS_SPECULAR_MAP": int(m.specular_map is not None),
                    "HAS_BUMP": int(m.bump_map is not None), "PERSPECTIVE_CORRECT": int(scene.render.perspective_correct),
                    "SOLID": SOLID_IDS.get(m.solid_texture, 0), "HAS_VOLUME": int(m.volume is not None),
-                   "HAS_REFLECTION": int(reflection is not None), "PEEL": int(peel)}
+                   "HAS_REFLECTION": int(reflection is not None), "PEEL": int(peel),
+                   "HAS_VERTEX_COLOR": int(mesh.colors is not None), "ALPHA_MODE": ALPHA_IDS[alpha_output(m, mesh)]}
         defines.update({row.define: int(tuple(np.atleast_1d(getattr(m, row.name))) != tuple(np.atleast_1d(row.default)))
                         for row in MATERIAL_UNIFORMS if row.define})
         model, mvp, normal = camera.object_matrices(obj, self.view, self.projection)
@@ -424,6 +426,21 @@ class _ObjectDraws:
             geometry = Geometry(attributes, None, "triangles", len(attributes["a_position"]))
             draws.append(Draw(program, geometry, uniforms, textures, state, f"objects[{run.object_index}]"))
         return draws
+
+
+def alpha_output(material, mesh) -> str:
+    """What mesh.frag does with alpha (a glpipe.constants.ALPHA_OUTPUTS name) for a material's
+    alpha_mode: blend keeps it; opaque writes 1; mask tests it against alpha_cutoff. "auto" is
+    blend below opacity 1, else mask where the colour texture or the vertex colours hold an
+    alpha below 1 (a cut-out), else opaque (kept: it is 1 everywhere)."""
+    mode = material.alpha_mode
+    if mode == "auto":
+        if material.opacity < 1.0:
+            return "keep"
+        cutout = material.texture is not None and int(load_texture(material.texture).levels[0][..., 3].min()) < 255
+        cutout = cutout or (mesh.colors is not None and float(mesh.colors[:, 3].min()) < 1.0)
+        return "mask" if cutout else "keep"
+    return {"blend": "keep", "opaque": "opaque", "mask": "mask"}[mode]
 
 
 def _shape_draws(scene) -> list:

@@ -78,7 +78,8 @@ class Light:
 class _Surface:
     @property
     def transparent(self) -> bool:
-        return self.opacity < 1.0
+        """Blended over what is behind (drawn after the opaque objects)."""
+        return self.alpha_mode == "blend" or (self.alpha_mode == "auto" and self.opacity < 1.0)
 
 
 # A material has one field per row of keys.section("objects.material"), named and defaulted as
@@ -149,6 +150,7 @@ class SceneObject:
     material: Material = field(default_factory=Material)
     # a mesh given as Python data (Scene.from_dict): a glpipe Mesh, compared by identity
     mesh_object: Any = None
+    winding: str = _d("objects.winding")
 
     def load_mesh(self):
         """The object's :class:`glpipe.meshes.Mesh`, cached across renders."""
@@ -156,7 +158,7 @@ class SceneObject:
             return self.mesh_object
         from .meshes import load_mesh
 
-        return load_mesh(self.mesh, self.params, self.mesh_path)
+        return load_mesh(self.mesh, self.params, self.mesh_path, self.winding)
 
 
 DEFAULT_LIGHTS = (Light(type="directional", direction=(-1.0, -1.0, -2.0)),)
@@ -586,9 +588,11 @@ def _read_object(t: "_Table", render: RenderSettings, environment: "Environment"
     from .meshes import PRIMITIVES, mesh_from_object, validate_params
 
     mesh_object = None
+    winding = t.read("winding")
     if isinstance(t.data.get("mesh"), _MeshValue):  # Scene.from_dict: a mesh as Python data
         t.known.add("mesh")
-        mesh_object = mesh_from_object(t.data["mesh"].value, f"{t.ctx.where(t._path('mesh'))}: {t._path('mesh')}")
+        mesh_object = mesh_from_object(t.data["mesh"].value, f"{t.ctx.where(t._path('mesh'))}: {t._path('mesh')}",
+                                       winding)
         mesh = "<object>"
     else:
         mesh = t.read("mesh")
@@ -616,6 +620,11 @@ def _read_object(t: "_Table", render: RenderSettings, environment: "Environment"
     shading = t.read("shading")
     material_table = t.table("material")
     material = _read_material(material_table, shading or render.shading, environment)
+    if mesh_object is not None or mesh_path is not None:
+        from .meshes import load_mesh
+
+        mesh_data = mesh_object if mesh_object is not None else load_mesh(mesh, params, mesh_path, winding)
+        material = with_file_material(material, mesh_data.file_material, set(material_table.data))
     if render.hidden_surface == "bsp":
         # refused here, where the line is known, rather than when the painter meets it
         for key, bad in (("opacity", material.transparent), ("bump_map", material.bump_map is not None)):
@@ -633,9 +642,34 @@ def _read_object(t: "_Table", render: RenderSettings, environment: "Environment"
         shading=shading,
         material=material,
         mesh_object=mesh_object,
+        winding=winding,
     )
     t.finish()
     return obj
+
+
+def with_file_material(material: Material, file_material, given: set) -> Material:
+    """The material a mesh file's own (glpipe.meshes.FileMaterial) fills in: its colour is k_d
+    (and k_a, which follows k_d) and its alpha the opacity, its texture the texture, its alpha
+    mode and cutoff those keys, each only where the scene's [objects.material] does not give the
+    key: a material key overrides what the file says. An alphaMode of OPAQUE keeps opacity 1."""
+    if file_material is None:
+        return material
+    changes = {}
+    f = file_material
+    if f.color is not None and "diffuse" not in given:
+        changes["diffuse"] = tuple(f.color[:3])
+        if "ambient" not in given:
+            changes["ambient"] = tuple(f.color[:3])
+    if f.color is not None and "opacity" not in given and f.alpha_mode != "opaque":
+        changes["opacity"] = float(f.color[3])
+    if f.texture is not None and "texture" not in given:
+        changes["texture"] = f.texture
+    if f.alpha_mode is not None and "alpha_mode" not in given:
+        changes["alpha_mode"] = f.alpha_mode
+    if f.alpha_cutoff is not None and "alpha_cutoff" not in given:
+        changes["alpha_cutoff"] = float(f.alpha_cutoff)
+    return dataclasses.replace(material, **changes) if changes else material
 
 
 def _same(a, b) -> bool:

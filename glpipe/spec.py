@@ -25,6 +25,10 @@ under test exactly when one of these permits it, as the Khronos CTS verifiers do
   a neighbour drawn instead; the ends go either way.
 - implicit curves: a pixel next to the reference's curve pixel may carry the curve (the sign
   change between pixel centres is decided in each implementation's float arithmetic).
+- the alpha test (a mask material's discard): where a fragment's alpha, over the level-of-detail
+  interval and widened by the filter weight precision, reaches the cutoff, it may be kept or
+  discarded; the pixel then shows that fragment, or a neighbour's surface (what lies behind the
+  cut-out), its depth that neighbour's or extrapolated from it and the pixel beyond.
 
 Failing pixels are counted by the bound they break.
 """
@@ -55,6 +59,8 @@ class Evidence:
     lines   : list of ((k, 2, 2), (4,) uint8)  line segments drawn by GL's line rule, and their colour
     lookups : (H * W,) bool      its colour came from a texture lookup of any kind (2D, 3D, cube)
     behind  : (H * W, 4) uint8   at pixels of 2D shapes: the colour before the shape was drawn
+    alpha_band: (H * W,) bool    an alpha-tested fragment there may be kept or discarded
+    alpha_color, alpha_depth: (H * W, 4) uint8, (H * W,) float64  that fragment's colour and depth, kept
     reshade : pixels (k,), lod(texture, dx, dy) -> (k, 4) uint8: the winning fragment shaded
               again with another level of detail
     surfaces: pixels (q,), edges (q,) indices into the concatenated ``edges`` -> ((q, 4) uint8,
@@ -72,9 +78,16 @@ class Evidence:
     surfaces: object = None
     lookups: np.ndarray = None
     behind: np.ndarray = None
+    alpha_band: np.ndarray = None
+    alpha_color: np.ndarray = None
+    alpha_depth: np.ndarray = None
 
     def __post_init__(self):
         n = self.size[0] * self.size[1]
+        if self.alpha_band is None:
+            self.alpha_band = np.zeros(n, bool)
+            self.alpha_color = np.zeros((n, 4), np.uint8)
+            self.alpha_depth = np.ones(n)
         if self.kind is None:
             self.kind = np.zeros(n, np.uint8)
             self.layers = np.zeros(n, np.int16)
@@ -317,6 +330,26 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int) -> Verdict:
         match = valid & ((b[q] >= low) & (b[q] <= high)).all(axis=1) & (
             ~cov_b[q] | (np.abs(depths - zb[q]) <= depth_bound[q] + DEPTH_STEPS * 2.0 ** -24))
         ok[q[match]] = True
+    # the alpha test: kept, the pixel shows the alpha-tested fragment; discarded, the surface of
+    # a neighbour (what lies behind the cut-out), at the neighbour's depth or that extrapolated
+    # by one more pixel
+    ask = ~ok & evidence.alpha_band[pixels] & ~line_pixels & ~curve
+    if ask.any():
+        which = np.flatnonzero(ask)
+        yq, xq = ys[which], xs[which]
+        bound = depth_bound[which] + DEPTH_STEPS * 2.0 ** -24
+        kept = evidence.alpha_color[pixels[which]].astype(np.int64)
+        fine = (np.abs(kept - b[which]).max(axis=1) <= slack[which] + FILTER_STEPS) & (
+            np.abs(evidence.alpha_depth[pixels[which]] - zb[which]) <= bound)
+        for dy, dx in ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)):
+            y1, x1 = np.clip(yq + dy, 0, h - 1), np.clip(xq + dx, 0, w - 1)
+            y2, x2 = np.clip(yq + 2 * dy, 0, h - 1), np.clip(xq + 2 * dx, 0, w - 1)
+            z1, z2 = a_depth[y1, x1].astype(np.float64), a_depth[y2, x2].astype(np.float64)
+            depth_fits = (np.abs(z1 - zb[which]) <= bound) | ((z2 < 1.0) & (np.abs(2 * z1 - z2 - zb[which]) <= bound))
+            colour_fits = np.abs(a_color[y1, x1].astype(np.int64) - b[which]).max(axis=1) <= slack[which]
+            fine |= colour_fits & (~cov_b[which] | ((z1 < 1.0) & depth_fits))
+        ok[which[fine]] = True
+        fail(ask, "coverage")
     fail((cov_a != cov_b) & ~line_pixels & ~curve, "coverage")
 
     # the same surface on both: depth, then colour (textures within their level-of-detail envelope)
@@ -365,6 +398,13 @@ def texture_envelope(evidence: Evidence, pixels: np.ndarray):
     """((k, 4), (k, 4)) int64 per-channel bounds of the pixels' colours over every level of
     detail in the interval the spec permits: its ends and the whole level between (the interval
     is at most one level wide, as m_u + m_v <= 2 max(m_u, m_v))."""
+    stack = np.stack([evidence.reshade(pixels, choice) for choice in lod_choices()]).astype(np.int64)
+    return stack.min(axis=0), stack.max(axis=0)
+
+
+def lod_choices() -> list:
+    """``lod(texture, dx, dy) -> (k,) float32`` choices of lambda that span the interval the spec
+    permits (``lod_bounds``): its two ends and the whole level between."""
     def at(fraction=None, level=None):
         def choose(texture, dx, dy):
             lo, hi = lod_bounds(texture, dx, dy)
@@ -374,7 +414,4 @@ def texture_envelope(evidence: Evidence, pixels: np.ndarray):
                 return np.where(lo == hi, lo, lo + fraction * (hi - lo)).astype(np.float32)
         return choose
 
-    variants = [evidence.reshade(pixels, at(0.0)), evidence.reshade(pixels, at(1.0))]
-    variants.append(evidence.reshade(pixels, at(level=1)))
-    stack = np.stack(variants).astype(np.int64)
-    return stack.min(axis=0), stack.max(axis=0)
+    return [at(0.0), at(1.0), at(level=1)]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +29,7 @@ MAX_IMAGE_BYTES = MAX_IMAGE_SIDE * MAX_IMAGE_SIDE * 8 + (1 << 20)
 class Texture:
     """levels : list of (h_k, w_k, 4) uint8, level 0 first, each half the size of the one before."""
 
-    levels: tuple
+    levels: tuple = field(repr=False)
     name: str = ""
 
     @property
@@ -97,13 +97,20 @@ def texture_source(value: str, base_dir: Path) -> str | Path:
 
 @functools.lru_cache(maxsize=32)
 def load_texture(source) -> Texture:
-    """The :class:`Texture` of a built-in name or an image path; SceneError naming a bad file."""
+    """The :class:`Texture` of a built-in name or an image path (or a Texture, as it is: a mesh
+    file's own); SceneError naming a bad file."""
+    if isinstance(source, Texture):
+        return source
     if isinstance(source, str) and source in BUILTIN_IMAGES:
         return Texture(mip_chain(BUILTIN_IMAGES[source]()), source)  # drawn bottom row first already
     path = Path(source)
-    rgba = read_image(path, "texture", SceneError)
-    # images are stored top row first; texture row 0 is t = 0, the bottom
-    return Texture(mip_chain(np.ascontiguousarray(rgba[::-1])), path.name)
+    return texture_from_rgba(read_image(path, "texture", SceneError), path.name)
+
+
+def texture_from_rgba(rgba: np.ndarray, name: str = "") -> Texture:
+    """The Texture of an (H, W, 4) uint8 image stored top row first (as files store them)."""
+    # texture row 0 is t = 0, the bottom
+    return Texture(mip_chain(np.ascontiguousarray(rgba[::-1])), name)
 
 
 @contextlib.contextmanager

@@ -3,6 +3,10 @@
 trefoil.obj: a tube around the trefoil knot x = sin t + 2 sin 2t, y = cos t - 2 cos 2t,
 z = -sin 3t, with normals and texture coordinates, so the mesh-file path is exercised with a
 shape no built-in primitive makes.
+
+grass.png, rgb_cube.ply, tile.glb (scenes/mesh_visuals.toml): a cut-out (alpha 0 or 255, white
+where it is 0), a cube with a vertex colour at each corner, and a glTF quad with an embedded
+texture and a baseColorFactor.
 """
 import math
 from pathlib import Path
@@ -100,6 +104,57 @@ def cloud(size=32, seed=5):
     return np.concatenate([np.rint(rgb * 255), np.full(rgb.shape[:3] + (1,), 255)], axis=3).astype(np.uint8)
 
 
+def grass(size=128, blades=11, seed=7):
+    """(size, size, 4) uint8, top row first: green blades (alpha 255) on white that is fully
+    transparent (alpha 0), so the cut-out shows as a white box wherever alpha is ignored."""
+    rng = np.random.default_rng(seed)
+    y, x = np.mgrid[0:size, 0:size] + 0.5
+    up = (size - y) / size  # 0 at the bottom row, 1 at the top
+    inside = np.zeros((size, size), bool)
+    shade = np.zeros((size, size))
+    for k in range(blades):
+        root = (k + rng.uniform(0.2, 0.8)) * size / blades
+        tip_x, height = root + rng.uniform(-0.25, 0.25) * size, rng.uniform(0.5, 0.95)
+        t = np.clip(up / height, 0, 1)
+        centre = root + (tip_x - root) * t ** 2
+        half = 0.045 * size * (1 - t)
+        blade = (np.abs(x - centre) < half) & (up < height)
+        inside |= blade
+        shade = np.where(blade, rng.uniform(0.75, 1.0) * (0.55 + 0.45 * t), shade)
+    rgb = np.where(inside[..., None], np.stack([0.25 * shade, 0.75 * shade, 0.2 * shade], -1), 1.0)
+    alpha = np.where(inside, 255, 0)
+    return np.concatenate([np.rint(rgb * 255), alpha[..., None]], axis=2).astype(np.uint8)
+
+
+def write_rgb_cube(path):
+    """A unit cube, one vertex per corner, its vertex colour the corner's position (RGB cube)."""
+    import trimesh
+
+    box = trimesh.creation.box()
+    colors = np.concatenate([np.rint((box.vertices + 0.5) * 255), np.full((8, 1), 255)], axis=1).astype(np.uint8)
+    box.visual = trimesh.visual.ColorVisuals(box, vertex_colors=colors)
+    box.export(path)
+    print(f"wrote {path}")
+
+
+def write_tile(path, size=64):
+    """A 2 x 2 quad facing +z in a GLB, its texture (a checker of two warm colours with a border)
+    embedded, tinted by a baseColorFactor."""
+    import trimesh
+    from PIL import Image
+
+    i = np.arange(size) * 4 // size
+    board = (i[:, None] + i[None, :]) % 2
+    image = np.where(board[..., None] == 0, np.array([240, 200, 120, 255]), np.array([180, 90, 60, 255]))
+    image[:3], image[-3:], image[:, :3], image[:, -3:] = (60, 40, 30, 255), (60, 40, 30, 255), (60, 40, 30, 255), (60, 40, 30, 255)
+    quad = trimesh.Trimesh([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], [[0, 1, 2], [0, 2, 3]], process=False)
+    material = trimesh.visual.material.PBRMaterial(baseColorFactor=[255, 235, 215, 255],
+                                                   baseColorTexture=Image.fromarray(image.astype(np.uint8), "RGBA"))
+    quad.visual = trimesh.visual.TextureVisuals(uv=[[0, 0], [1, 0], [1, 1], [0, 1]], material=material)
+    quad.export(path)
+    print(f"wrote {path}")
+
+
 if __name__ == "__main__":
     write_obj("scenes/assets/trefoil.obj", *trefoil())
     print("wrote scenes/assets/trefoil.obj")
@@ -109,3 +164,6 @@ if __name__ == "__main__":
     write_png("scenes/assets/bricks_specular.png", shine)
     np.save("scenes/assets/cloud.npy", cloud())
     print("wrote scenes/assets/cloud.npy")
+    write_png("scenes/assets/grass.png", grass())
+    write_rgb_cube("scenes/assets/rgb_cube.ply")
+    write_tile("scenes/assets/tile.glb")

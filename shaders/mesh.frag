@@ -1,6 +1,9 @@
 #version 330 core
 // Mesh fragment stage (numpy twin: glpipe/cpu/programs.py): Phong lights every fragment,
 // flat and Gouraud pass their colours on; textures scale the two parts of the result.
+// The base colour that scales I_a k_a + sum I_p k_d (N.L) is vertex colour x texture colour (x a
+// solid or volume texture); alpha = opacity x vertex alpha x texture alpha, which ALPHA_MODE
+// keeps (blended), replaces by 1 (opaque) or tests against u_alpha_cutoff (mask: a cut-out).
 #include "lighting.glsl"
 #include "solid.glsl"
 #define VARYING in
@@ -12,6 +15,7 @@ uniform sampler2D u_bump_map;      // heights in its red channel
 uniform vec2 u_bump_texel;         // 1 / the bump map's size: the step of the height differences
 uniform float u_bump_scale;
 uniform float u_opacity;           // below 1: blended over what is behind; the texture's alpha scales it
+uniform float u_alpha_cutoff;      // ALPHA_MODE == ALPHA_MASK: fragments with a smaller alpha are discarded
 uniform float u_solid_scale;       // object units to solid-texture units
 uniform sampler3D u_volume;        // a discrete 3D texture over the object's bounding box
 uniform vec3 u_volume_min;         // the box, in object space
@@ -68,11 +72,23 @@ void main() {
 #if HAS_TEXTURE
     albedo = texture(u_texture, v_uv);
 #endif
+#if HAS_VERTEX_COLOR
+    albedo *= v_color;
+#endif
 #if SOLID
     albedo.rgb *= solid_color(v_object_position * u_solid_scale);
 #endif
 #if HAS_VOLUME
     albedo *= texture(u_volume, (v_object_position - u_volume_min) / u_volume_size);
+#endif
+    float alpha = u_opacity * albedo.a;
+#if ALPHA_MODE == ALPHA_MASK
+    if (alpha < u_alpha_cutoff) {
+        discard;  // the alpha test: the cut-out's holes
+    }
+#endif
+#if ALPHA_MODE != ALPHA_KEEP
+    alpha = 1.0;
 #endif
 #if HAS_SPECULAR_MAP
     specular *= texture(u_specular_map, v_uv).rgb;
@@ -87,5 +103,5 @@ void main() {
     vec3 R = reflect(normalize(v_world_position - u_eye), N);
     color = color + u_reflectivity * (texture(u_environment, R).rgb - color);
 #endif
-    frag_color = vec4(color, u_opacity * albedo.a);
+    frag_color = vec4(color, alpha);
 }

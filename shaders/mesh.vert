@@ -1,7 +1,8 @@
 #version 330 core
 // Mesh vertex stage (numpy twin: glpipe/cpu/programs.py). The loader defines one of
 // SHADING_FLAT, SHADING_GOURAUD, SHADING_PHONG; HAS_TEXTURE, HAS_SPECULAR_MAP, HAS_BUMP,
-// HAS_VOLUME, HAS_REFLECTION, PERSPECTIVE_CORRECT as 0 or 1; SOLID as 0 or a SOLID_* value.
+// HAS_VOLUME, HAS_REFLECTION, HAS_VERTEX_COLOR, PERSPECTIVE_CORRECT as 0 or 1; SOLID as 0 or a
+// SOLID_* value; ALPHA_MODE as an ALPHA_* value.
 #include "lighting.glsl"
 #define VARYING out
 #include "mesh_varyings.glsl"
@@ -15,6 +16,7 @@ in vec3 a_position;
 in vec3 a_normal;              // flat shading: the face normal, on every corner
 in vec2 a_uv;
 in vec4 a_tangent;
+in vec4 a_color;               // RGBA in [0, 1]
 
 #if defined(SHADING_FLAT)
 in vec3 a_centroid;            // object-space centroid of the corner's face
@@ -24,6 +26,9 @@ void main() {
     gl_Position = u_mvp * vec4(a_position, 1.0);
 #if USES_UV
     v_uv = a_uv * u_uv_scale;
+#endif
+#if HAS_VERTEX_COLOR
+    v_color = a_color;
 #endif
 #if SOLID || HAS_VOLUME
     v_object_position = a_position;

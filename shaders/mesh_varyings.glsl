@@ -12,6 +12,9 @@
 #if USES_UV
 INTERP VARYING vec2 v_uv;
 #endif
+#if HAS_VERTEX_COLOR
+INTERP VARYING vec4 v_color;            // the mesh file's vertex colour, RGBA: scales the base colour
+#endif
 #if SOLID || HAS_VOLUME
 INTERP VARYING vec3 v_object_position;  // solid and volume textures live in object space
 #endif

@@ -19,13 +19,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..constants import ALPHA_IDS
 from ..environment import CubeMap
 from ..frame import Frame
 from ..plan import FRAME, IDS, PassInput, RenderedCube, plan
 from ..spec import SKY
 from . import assembly, clipping, interpolation, raster, workers
 from .fragment_ops import PainterBuffer, VisibilityBuffer, blend, depth_test_no_write, resolve_abuffer
-from .programs import MeshUniforms, mesh_fragment_shader, mesh_uniforms, mesh_vertex_shader, sky_fragment_shader
+from .programs import (MeshUniforms, alpha_kept, mesh_alpha, mesh_fragment_shader, mesh_uniforms, mesh_vertex_shader,
+                       sky_fragment_shader)
 from .shapes import draw_shape
 from .state import Framebuffer, GLState, RasterState, Viewport, depth_to_fixed, fixed_to_depth, float_to_unorm8
 from .witness import Witness, mipmapped
@@ -107,15 +109,37 @@ def shade(rec: DrawRecord, tri: np.ndarray, x: np.ndarray, y: np.ndarray, lod=No
     return workers.map_chunks(lambda rows: shade_fragments(rec, tri[rows], x[rows], y[rows], lod), len(tri))
 
 
-def shade_fragments(rec: DrawRecord, tri: np.ndarray, x: np.ndarray, y: np.ndarray, lod=None) -> np.ndarray:
-    """One thread's share of :func:`shade`."""
+def shade_fragments(rec: DrawRecord, tri: np.ndarray, x: np.ndarray, y: np.ndarray, lod=None,
+                    program=mesh_fragment_shader) -> np.ndarray:
+    """One thread's share of :func:`shade`; ``program``: the fragment stage's twin that runs
+    (``programs.mesh_alpha``: only the alpha its alpha test compares)."""
     values = rec.smooth.at(tri, x, y)
     smooth = {name: values[:, s] for name, s in rec.layout.items()}
     flat = {name: a[tri] for name, a in rec.flat.items()}
     derivatives = None
     if "v_uv" in rec.layout:
         derivatives = rec.smooth.quad_derivatives(tri, x, y, rec.layout["v_uv"])
-    return mesh_fragment_shader(rec.shading, smooth, flat, rec.uniforms, derivatives, lod)
+    return program(rec.shading, smooth, flat, rec.uniforms, derivatives, lod)
+
+
+def fragment_alpha(rec: DrawRecord, tri: np.ndarray, x: np.ndarray, y: np.ndarray, lod=None) -> np.ndarray:
+    """(k,) float32: mesh.frag's alpha before its alpha test at pixels (x, y) of triangles ``tri``."""
+    return shade_fragments(rec, tri, x, y, lod, program=mesh_alpha)
+
+
+def alpha_tested(depth_test, witness: Witness | None = None):
+    """``depth_test`` (a ``draw`` callback) behind mesh.frag's alpha test: the fragments the
+    shader discards never reach the depth test, so they neither win a pixel nor write depth."""
+    def test(pixel, depth_fixed, primitive, rec, frags, z):
+        alpha = fragment_alpha(rec, frags.triangle, frags.x, frags.y)
+        if witness is not None:
+            witness.alpha_tested(rec, frags, alpha, z)
+        kept = alpha_kept(alpha, rec.uniforms)
+        if kept.all():
+            return depth_test(pixel, depth_fixed, primitive, rec, frags, z)
+        frags = raster.Fragments(frags.triangle[kept], frags.x[kept], frags.y[kept])
+        return depth_test(pixel[kept], depth_fixed[kept], primitive[kept], rec, frags, z[kept])
+    return test
 
 
 def resolve(vis, records: list[DrawRecord], framebuffer: Framebuffer, witness=None) -> None:
@@ -147,7 +171,7 @@ def render_scene(scene, ids: bool = False) -> Frame:
 def execute(the_plan, evidence=None) -> Frame:
     """Run every pass of ``the_plan``; the Frame holds its FRAME target. ``evidence``: a
     glpipe.spec.Evidence of the plan's size, filled while FRAME is drawn (for compare --mode spec)."""
-    witness = Witness(evidence, shade) if evidence is not None else None
+    witness = Witness(evidence, shade, fragment_alpha) if evidence is not None else None
     targets: dict[str, Framebuffer] = {}
     rendered: dict = {}  # offscreen target name -> its colour (H, W, 4) uint8, GL rows
     for k, p in enumerate(the_plan.passes):
@@ -187,9 +211,11 @@ def run_pass(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | Non
                 vis = VisibilityBuffer(size, framebuffer.depth.reshape(-1), depth.func) if depth.test else PainterBuffer(size)
                 batch = (vis, [])
             vis = batch[0]
-            record = draw(gl_state(item, size), item, uniforms_of(item, rendered), first,
-                          lambda pixel, depth_fixed, primitive, rec, frags, z: vis.depth_test(item.state.depth, pixel,
-                                                                                             depth_fixed, primitive))
+            test = lambda pixel, depth_fixed, primitive, rec, frags, z: vis.depth_test(item.state.depth, pixel,
+                                                                                      depth_fixed, primitive)
+            if item.program.define("ALPHA_MODE", 0) == ALPHA_IDS["mask"]:
+                test = alpha_tested(test, witness)  # a cut-out: its discarded fragments stay out of the buffer
+            record = draw(gl_state(item, size), item, uniforms_of(item, rendered), first, test)
             batch[1].append(record)
             first += len(record.triangles)
             if witness is not None:

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..constants import SOLID_TEXTURES
+from ..constants import ALPHA_OUTPUTS, SOLID_TEXTURES
 from ..lighting import LightArrays, MaterialTerms
 from ..plan import MIN_FILTERS, WRAPS
 from .cubemap import sample_cube, sample_volume
@@ -73,6 +73,8 @@ class MeshUniforms:
     environment: object            # a glpipe.environment.CubeMap to reflect
     reflectivity: float
     uniforms: dict                 # every uniform of the draw by its GLSL name (u_shininess, ...)
+    vertex_color: bool = False     # HAS_VERTEX_COLOR: a_color scales the base colour
+    alpha_output: str = "keep"     # ALPHA_MODE, by its glpipe.constants.ALPHA_OUTPUTS name
 
     @property
     def uses_uv(self) -> bool:
@@ -128,7 +130,8 @@ def mesh_uniforms(program, uniforms: dict, bound: dict) -> MeshUniforms:
         sampler("u_bump_map") if define("HAS_BUMP") else None,
         SOLID_TEXTURES[solid - 1] if solid else None, float(uniforms["u_solid_scale"]),
         None if volume is None else volume[0], uniforms.get("u_volume_min"), uniforms.get("u_volume_size"),
-        None if environment is None else environment[0], float(uniforms["u_reflectivity"]), uniforms)
+        None if environment is None else environment[0], float(uniforms["u_reflectivity"]), uniforms,
+        vertex_color=bool(define("HAS_VERTEX_COLOR", 0)), alpha_output=ALPHA_OUTPUTS[int(define("ALPHA_MODE", 0))])
 
 
 @dataclass
@@ -147,6 +150,8 @@ def mesh_vertex_shader(shading: str, attributes: dict, u: MeshUniforms) -> Verte
     smooth, flat = {}, {}
     if u.uses_uv:
         smooth["v_uv"] = attributes["a_uv"].astype(F32) * u.uv_scale
+    if u.vertex_color:
+        smooth["v_color"] = attributes["a_color"].astype(F32)
     if u.uses_object_position:
         smooth["v_object_position"] = attributes["a_position"].astype(F32)
     if shading in ("flat", "gouraud"):
@@ -199,13 +204,10 @@ def mesh_fragment_shader(shading: str, smooth: dict, flat: dict, u: MeshUniforms
     else:
         source = flat if shading == "flat" else smooth
         diffuse, specular = source["v_diffuse"], source["v_specular"]
-    albedo = np.ones((len(diffuse), 4), dtype=F32)
-    if u.texture is not None:
-        albedo = sample(u.texture, smooth["v_uv"], _lod(u.texture, uv_derivatives, lod))
-    if u.solid is not None:
-        albedo[:, :3] = albedo[:, :3] * solid_color(u.solid, smooth["v_object_position"] * F32(u.solid_scale))
-    if u.volume is not None:
-        albedo = albedo * sample_volume(u.volume, (smooth["v_object_position"] - u.volume_min) / u.volume_size)
+    albedo = base_color(len(diffuse), smooth, u, uv_derivatives, lod)
+    alpha = (F32(u.opacity) * albedo[:, 3:4]).astype(F32)
+    if u.alpha_output != "keep":
+        alpha = np.ones_like(alpha)  # opaque, or a mask's fragments that passed the alpha test
     if u.specular_map is not None:
         specular = specular * sample(u.specular_map, smooth["v_uv"], _lod(u.specular_map, uv_derivatives, lod))[:, :3]
     color = np.clip(diffuse * albedo[:, :3] + specular + u.uniforms["u_emission"], F32(0), F32(1))
@@ -213,7 +215,35 @@ def mesh_fragment_shader(shading: str, smooth: dict, flat: dict, u: MeshUniforms
         # the environment seen in the mirror direction R = reflect(-V, N), mixed in by reflectivity
         R = reflect(normalize(smooth["v_world_position"] - u.eye), N)
         color = color + F32(u.reflectivity) * (sample_cube(u.environment, R)[:, :3] - color)
-    return np.concatenate([color, (F32(u.opacity) * albedo[:, 3:4]).astype(F32)], axis=1)
+    return np.concatenate([color, alpha], axis=1)
+
+
+def base_color(count: int, smooth: dict, u: MeshUniforms, uv_derivatives=None, lod=None) -> np.ndarray:
+    """mesh.frag's albedo at ``count`` fragments, (k, 4) float32: texture colour x vertex colour,
+    the RGB times a solid texture, all times a volume texture (1 where a term is absent)."""
+    albedo = np.ones((count, 4), dtype=F32)
+    if u.texture is not None:
+        albedo = sample(u.texture, smooth["v_uv"], _lod(u.texture, uv_derivatives, lod))
+    if u.vertex_color:
+        albedo = albedo * smooth["v_color"]
+    if u.solid is not None:
+        albedo[:, :3] = albedo[:, :3] * solid_color(u.solid, smooth["v_object_position"] * F32(u.solid_scale))
+    if u.volume is not None:
+        albedo = albedo * sample_volume(u.volume, (smooth["v_object_position"] - u.volume_min) / u.volume_size)
+    return albedo
+
+
+def mesh_alpha(shading: str, smooth: dict, flat: dict, u: MeshUniforms, uv_derivatives=None, lod=None) -> np.ndarray:
+    """mesh.frag's alpha before its alpha test, (k,) float32: opacity x the base colour's alpha.
+    Arguments as mesh_fragment_shader's."""
+    count = len(next(iter(smooth.values()))) if smooth else len(next(iter(flat.values())))
+    return F32(u.opacity) * base_color(count, smooth, u, uv_derivatives, lod)[:, 3]
+
+
+def alpha_kept(alpha: np.ndarray, u: MeshUniforms) -> np.ndarray:
+    """mesh.frag's alpha test (ALPHA_MODE == ALPHA_MASK): (k,) bool, False where
+    ``alpha < u_alpha_cutoff`` discards the fragment."""
+    return ~(alpha < F32(u.uniforms["u_alpha_cutoff"]))
 
 
 def sky_fragment_shader(inverse_view_projection: np.ndarray, size, environment) -> np.ndarray:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..spec import CURVE, LINE, MESH, POLYGON
+from ..spec import CURVE, FILTER_STEPS, LINE, MESH, POLYGON, lod_choices
 from . import raster
 from .state import depth_to_fixed, fixed_to_depth, float_to_unorm8
 
@@ -24,9 +24,10 @@ class Witness:
     """Fills a glpipe.spec.Evidence while the FRAME target is drawn: what each pixel came from,
     the edges of every surface, the lines, and how to shade a pixel's fragment again."""
 
-    def __init__(self, evidence, shade):
+    def __init__(self, evidence, shade, alpha=None):
         self.evidence = evidence
         self.shade = shade  # pipeline.shade(record, tri, x, y, lod)
+        self.alpha = alpha  # pipeline.fragment_alpha(record, tri, x, y, lod): alpha before the alpha test
         n = len(evidence.kind)
         self.records: list = []
         self.owner = np.full(n, -1, np.int64)
@@ -68,6 +69,32 @@ class Witness:
             depths[mine] = fixed_to_depth(depth_to_fixed(raster.evaluate_planes(plane, np.arange(len(local)), x, y)[:, 0]))
             valid[mine] = True
         return colours, depths, valid
+
+    def alpha_tested(self, record, frags, alpha: np.ndarray, z: np.ndarray) -> None:
+        """An alpha-tested draw's fragments, their (k,) alphas and depths: those whose alpha could
+        reach the cutoff in another implementation (another level of detail in the spec's
+        interval, the filter weights' precision) may be kept or discarded. Each such pixel is
+        marked (Evidence.alpha_band) with the nearest such fragment's colour and depth, as kept."""
+        cutoff = float(record.uniforms.uniforms["u_alpha_cutoff"])
+        low = high = alpha.astype(np.float64)
+        if mipmapped(record) and self.alpha is not None:
+            for choice in lod_choices():
+                other = self.alpha(record, frags.triangle, frags.x, frags.y, choice).astype(np.float64)
+                low, high = np.minimum(low, other), np.maximum(high, other)
+        margin = FILTER_STEPS / 255.0
+        either = np.flatnonzero((low - margin <= cutoff) & (cutoff <= high + margin))
+        if not len(either):
+            return
+        e = self.evidence
+        pixels = frags.y[either] * e.size[0] + frags.x[either]
+        depth = fixed_to_depth(depth_to_fixed(z[either]))
+        nearer = depth < e.alpha_depth[pixels]
+        # farthest first, so that where fragments share a pixel the nearest is written last
+        order = np.flatnonzero(nearer)[np.argsort(-depth[nearer], kind="stable")]
+        pixels, depth, either = pixels[order], depth[order], either[order]
+        colour = float_to_unorm8(self.shade(record, frags.triangle[either], frags.x[either], frags.y[either]))
+        e.alpha_band[pixels] = True
+        e.alpha_depth[pixels], e.alpha_color[pixels] = depth, colour
 
     def shaded(self, record, pixels: np.ndarray, tri: np.ndarray) -> None:
         e = self.evidence

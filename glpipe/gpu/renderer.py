@@ -24,7 +24,7 @@ from .program import build_program, shader_dir
 from .resources import ResourceCache
 
 ATTRIBUTE_FORMATS = {"a_position": "3f", "a_normal": "3f", "a_centroid": "3f", "a_uv": "2f", "a_tangent": "4f",
-                     "a_pixel": "2f"}
+                     "a_color": "4f", "a_pixel": "2f"}
 PROGRAM_BYTES = 64 << 10  # what a program is counted as in the cache's byte bound (a guess: drivers do not say)
 
 
