@@ -15,14 +15,14 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # what type checkers and editors see; at run time __getattr__ imports them
     from .compare import Comparison, compare
-    from .errors import ContextError, GlpipeError, SceneError, ShaderError
+    from .errors import ContextError, GlpipeError, GlpipeWarning, SceneError, ShaderError
     from .frame import Frame
     from .playground import Playground
     from .render import render
     from .scene import Scene, load_scene, parse_scene
 
 # exported name -> the submodule defining it
-_EXPORTS = {"Comparison": "compare", "compare": "compare", "ContextError": "errors", "GlpipeError": "errors",
+_EXPORTS = {"Comparison": "compare", "compare": "compare", "ContextError": "errors", "GlpipeError": "errors", "GlpipeWarning": "errors",
             "SceneError": "errors", "ShaderError": "errors", "Frame": "frame", "Playground": "playground",
             "render": "render", "Scene": "scene", "load_scene": "scene", "parse_scene": "scene"}
 
