@@ -301,6 +301,15 @@ def scene_to_dict(scene: Scene) -> dict:
         material = _rows_of(obj.material, "objects.material", skip=("ambient",))
         if _differs(obj.material.ambient, obj.material.diffuse):  # absent, k_a is k_d
             material["ambient"] = _plain_value(obj.material.ambient)
+        from_file = obj.mesh_object is not None or obj.mesh_path is not None
+        file_material = getattr(obj.load_mesh(), "file_material", None) if from_file else None
+        if file_material is not None:
+            # what the mesh file's own material fills in, it fills in again on reload
+            for key, value in file_material_values(file_material).items():
+                mine = getattr(obj.material, key)
+                same = mine == value if hasattr(value, "levels") else not _differs(mine, value)
+                if same:
+                    material.pop(key, None)
         if material:
             table["material"] = material
         objects.append(table)
@@ -897,6 +906,12 @@ def with_file_material(material: Material, file_material, given: set) -> Materia
     key: a material key overrides what the file says. An alphaMode of OPAQUE keeps opacity 1."""
     if file_material is None:
         return material
+    changes = file_material_values(file_material, given)
+    return dataclasses.replace(material, **changes) if changes else material
+
+
+def file_material_values(file_material, given: set = frozenset()) -> dict:
+    """Material key -> the value a mesh file's own material gives it, for the keys not in ``given``."""
     changes = {}
     f = file_material
     if f.color is not None and "diffuse" not in given:
@@ -911,7 +926,7 @@ def with_file_material(material: Material, file_material, given: set) -> Materia
         changes["alpha_mode"] = f.alpha_mode
     if f.alpha_cutoff is not None and "alpha_cutoff" not in given:
         changes["alpha_cutoff"] = float(f.alpha_cutoff)
-    return dataclasses.replace(material, **changes) if changes else material
+    return changes
 
 
 def _same(a, b) -> bool:

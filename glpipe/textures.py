@@ -37,6 +37,19 @@ class Texture:
         h, w = self.levels[0].shape[:2]
         return (w, h)
 
+    # equal when the texels are (a scene read again from its TOML equals the scene), hashed by
+    # what is cheap; the same object short-cuts both
+    def __eq__(self, other) -> bool:
+        if self is other:
+            return True
+        if not isinstance(other, Texture):
+            return NotImplemented
+        return self.name == other.name and len(self.levels) == len(other.levels) and all(
+            np.array_equal(a, b) for a, b in zip(self.levels, other.levels))
+
+    def __hash__(self) -> int:
+        return hash((self.name, self.levels[0].shape))
+
 
 def mip_chain(base: np.ndarray) -> tuple:
     """All mipmap levels of a (h, w, 4) uint8 image, down to 1x1, by 2x2 box filtering.
