@@ -313,3 +313,36 @@ def test_a_dead_meshs_vertex_arrays_are_released(gl):
             assert all(type(o.mglo).__name__ == "InvalidObject" for o in objects) and objects
         assert len(renderer.resources) == before
         assert made == sorted(made) and made[0] < made[-1]  # each frame drew its own, growing sphere
+
+
+def test_an_owner_dying_inside_an_iteration_over_the_cache_is_safe():
+    """A finalizer runs at any allocation, also while the cache walks its entries (found by the
+    fuzzer as a KeyError from the ordered table): a death only leaves a note, taken out of the
+    table before the next lookup, and its objects are released at the next trim."""
+    from glpipe.gpu.resources import ResourceCache
+
+    class Owner:
+        pass
+
+    class Handle:
+        released = False
+
+        def release(self):
+            self.released = True
+
+    cache = ResourceCache()
+    owners = [Owner() for _ in range(20)]
+    handles = [Handle() for _ in owners]
+    for owner, handle in zip(owners, handles):
+        cache.get(("vao", id(owner)), lambda h=handle: (h, [h], 10, []), owner)
+    del owner
+    walked = 0
+    for _ in cache._entries.items():  # as release() and trim() walk the table
+        walked += 1
+        if owners:
+            owners.pop()  # the last reference: the finalizer runs now, inside the walk
+    assert walked == 20 and not owners
+    assert len(cache) == 0 and cache.nbytes == 0
+    assert not any(h.released for h in handles)  # no GL call from a finalizer
+    cache.trim()
+    assert all(h.released for h in handles)

@@ -35,17 +35,23 @@ class ResourceCache:
         self._entries: OrderedDict = OrderedDict()
         self._in_use: set = set()
         self._orphans: list = []  # entries whose object died: their GL objects wait for trim()
+        # keys whose owner died: appended by finalizers, which run at any allocation (inside an
+        # iteration over the entries too), and taken out of the table before the next lookup
+        self._dead: list = []
         self._grown = False       # an entry was made since the last trim()
         self.nbytes = 0
 
     def __len__(self) -> int:
+        self._drop_dead()
         return len(self._entries)
 
     def __contains__(self, key) -> bool:
+        self._drop_dead()
         return key in self._entries
 
     def values(self) -> dict:
         """key -> value of every entry, least recently used first."""
+        self._drop_dead()
         return {key: entry.value for key, entry in self._entries.items()}
 
     def objects(self, key) -> tuple:
@@ -71,17 +77,24 @@ class ResourceCache:
 
     @staticmethod
     def _orphan(cache_ref, key) -> None:
-        # called when the owner dies, possibly on another thread: no GL call here, and the key
-        # (an id) is out of the table at once, so a new object with the same id misses
+        # called when the owner dies, possibly on another thread or inside an iteration over
+        # the entries: no GL call and no change to the table here, only a note
         cache = cache_ref()
         if cache is not None:
-            entry = cache._entries.pop(key, None)
+            cache._dead.append(key)
+
+    def _drop_dead(self) -> None:
+        """Take the entries whose owner died out of the table (a new object with the same id
+        then misses); their GL objects are released at the next ``trim``."""
+        while self._dead:
+            entry = self._entries.pop(self._dead.pop(), None)
             if entry is not None:
-                cache.nbytes -= entry.nbytes
-                cache._orphans.append(entry)
+                self.nbytes -= entry.nbytes
+                self._orphans.append(entry)
 
     def trim(self) -> None:
         """Release least recently used entries beyond the bounds; the render is over."""
+        self._drop_dead()
         self._in_use.clear()
         while self._orphans:
             for obj in self._orphans.pop().objects:
@@ -98,6 +111,7 @@ class ResourceCache:
 
     def release(self, key) -> None:
         """Release ``key`` and every entry made from it."""
+        self._drop_dead()
         entry = self._entries.pop(key, None)
         if entry is None:
             return
