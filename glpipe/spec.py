@@ -46,6 +46,7 @@ FILTER_STEPS = 2          # filter weight precision of an RGBA8 linear lookup, i
 DEPTH_STEPS = 4           # least significant bits of the 24-bit depth buffer a depth may be off by
 REFERENCE_SUBPIXEL_BITS = 8
 TILE = 8                  # pixels per side of the tiles that edges are binned into
+CONTENDED_PIXELS = 4096   # failing pixels searched for a tied fragment (beyond: a bug is caught anyway)
 
 
 @dataclass
@@ -59,6 +60,10 @@ class Evidence:
     lines   : list of ((k, 2, 2), (4,) uint8)  line segments drawn by GL's line rule, and their colour
     lookups : (H * W,) bool      its colour came from a texture lookup of any kind (2D, 3D, cube)
     behind  : (H * W, 4) uint8   at pixels of 2D shapes: the colour before the shape was drawn
+    undefined: (H * W,) bool     the fragment shader's result there is not a number (normalize of a
+              zero vector, ...): GLSL leaves it undefined, so any colour is permitted
+    contenders: pixels, depth, reach, colour, test depth, slack -> (k,) bool: a fragment of any
+              opaque triangle at the pixel within reach of both depths matches the colour
     depth_error: pixels (k,) -> (k,) float64: how far two implementations' window z of the
               pixel's surface may differ by the float32 rounding of its vertices' transform
     curve_color: (H * W, 4) int16  the colour an implicit curve drew at the pixel, kept when a later
@@ -85,6 +90,8 @@ class Evidence:
     behind: np.ndarray = None
     curve_color: np.ndarray = None
     depth_error: object = None
+    contenders: object = None
+    undefined: np.ndarray = None
     alpha_band: np.ndarray = None
     alpha_color: np.ndarray = None
     alpha_depth: np.ndarray = None
@@ -102,6 +109,7 @@ class Evidence:
             self.lookups = np.zeros(n, bool)
             self.behind = np.zeros((n, 4), np.uint8)
             self.curve_color = np.full((n, 4), -1, np.int16)
+            self.undefined = np.zeros(n, bool)
 
 
 @dataclass
@@ -419,6 +427,18 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
     ok |= inside & color_ok
     fail(inside & (kind == POLYGON), "coverage")  # a 2D polygon has no depth: its coverage shows in colour
     fail(inside, "color")
+
+    # a shader result that is not a number is undefined (GLSL 4.60, 4.7.1): any colour, same depth
+    ok |= inside & depth_ok & evidence.undefined[pixels]
+
+    # equal depths: where another primitive's fragment lies within the depth bound of the one the
+    # reference kept (coplanar faces, the same triangle wound both ways), rounding decides which
+    # wins the depth test; the invariance rules (appendix A) cover only the same primitive
+    tied = ~ok & (kind == MESH) & (evidence.layers[pixels] == 0) & cov_a & cov_b
+    if tied.any() and evidence.contenders is not None:
+        which = np.flatnonzero(tied)[:CONTENDED_PIXELS]
+        reach = depth_bound[which] + DEPTH_STEPS * 2.0 ** -24
+        ok[which[evidence.contenders(pixels[which], za[which], reach, b[which], zb[which], slack[which])]] = True
 
     # a pixel no rule accepts is blamed on the first stage that could have explained it
     code = np.zeros(len(pixels), np.uint8)

@@ -160,9 +160,10 @@ def resolve(vis, records: list[DrawRecord], framebuffer: Framebuffer, witness=No
             framebuffer.ids.reshape(-1)[pixels[mine]] = rec.object_id
             continue
         px, py = pixels[mine] % width, pixels[mine] // width
-        color[pixels[mine]] = float_to_unorm8(shade(rec, primitives[mine] - rec.first_primitive, px, py))
+        shaded = shade(rec, primitives[mine] - rec.first_primitive, px, py)
+        color[pixels[mine]] = float_to_unorm8(shaded)
         if witness is not None:
-            witness.shaded(rec, pixels[mine], primitives[mine] - rec.first_primitive)
+            witness.shaded(rec, pixels[mine], primitives[mine] - rec.first_primitive, shaded)
 
 
 # --- executing a plan ------------------------------------------------------------------------

@@ -36,6 +36,7 @@ class Witness:
         evidence.reshade = self.reshade
         evidence.surfaces = self.surfaces
         evidence.depth_error = self.depth_error
+        evidence.contenders = self.contenders
         self._vertex_errors: dict = {}  # record index -> (n,) transform_depth_error of its vertices
 
     def drew(self, record) -> None:
@@ -98,8 +99,11 @@ class Witness:
         e.alpha_band[pixels] = True
         e.alpha_depth[pixels], e.alpha_color[pixels] = depth, colour
 
-    def shaded(self, record, pixels: np.ndarray, tri: np.ndarray) -> None:
+    def shaded(self, record, pixels: np.ndarray, tri: np.ndarray, colour: np.ndarray | None = None) -> None:
+        """``record``'s fragments of triangles ``tri`` won ``pixels``; ``colour``: (k, 4) float32, as shaded."""
         e = self.evidence
+        if colour is not None:
+            e.undefined[pixels] = ~np.isfinite(colour).all(axis=1)
         if not self.records or self.records[-1] is not record:
             self.records.append(record)
         self.owner[pixels], self.owner_tri[pixels] = len(self.records) - 1, tri
@@ -134,6 +138,59 @@ class Witness:
             p = np.asarray(item.shape.points, dtype=np.float64)
             e.edges.append(np.stack([p, np.roll(p, -1, axis=0)], axis=1))
             self.edge_records.append((None, len(p)))
+
+    def contenders(self, pixels: np.ndarray, depth: np.ndarray, reach: np.ndarray, colour: np.ndarray,
+                   test_depth: np.ndarray, slack: np.ndarray) -> np.ndarray:
+        """(k,) bool: at each pixel, a triangle of an opaque draw covers the pixel's centre at a
+        depth within ``reach`` of ``depth`` and of ``test_depth``, and its fragment, shaded, is
+        within ``slack`` of ``colour`` ((k, 4))."""
+        k = len(pixels)
+        found = np.zeros(k, bool)
+        width = self.evidence.size[0]
+        px, py = pixels % width, pixels // width
+        centre = np.stack([px + 0.5, py + 0.5], axis=1)
+        for record, _ in self.edge_records:
+            if record is None or record.object_id is not None or not len(record.triangles):
+                continue
+            window = record.triangles.window.astype(np.float64)  # (m, 3, 3)
+            low, high = window[..., :2].min(axis=1), window[..., :2].max(axis=1)
+            for start in range(0, k, 256):
+                rows = np.arange(start, min(k, start + 256))
+                rows = rows[~found[rows]]
+                if not len(rows):
+                    continue
+                c = centre[rows]
+                p, t = np.nonzero(((c[:, None] >= low[None]) & (c[:, None] <= high[None])).all(axis=2))
+                if not len(p):
+                    continue
+                v = window[t]
+                d = v[:, :, :2] - c[p][:, None, :]
+                # edge functions of the pixel centre (either winding), and its barycentrics
+                e = d[:, [1, 2, 0], 0] * d[:, [2, 0, 1], 1] - d[:, [1, 2, 0], 1] * d[:, [2, 0, 1], 0]
+                area = e.sum(axis=1)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    lam = e / area[:, None]
+                z = (lam * v[:, :, 2]).sum(axis=1)
+                r = rows[p]
+                keep = (area != 0) & (lam >= 0).all(axis=1) & (np.abs(z - depth[r]) <= reach[r]) & (
+                    np.abs(z - test_depth[r]) <= reach[r])
+                if not keep.any():
+                    continue
+                r, t, v = r[keep], t[keep], v[keep]
+                # the same vertices in the same order as the winner's (another draw of the same
+                # triangle): invariance (appendix A) gives it the same depth, and the first wins
+                again = np.zeros(len(r), bool)
+                owner = self.owner[pixels[r]]
+                for j in np.flatnonzero(owner >= 0):
+                    mine = self.records[owner[j]].triangles.window[self.owner_tri[pixels[r[j]]]].astype(np.float64)
+                    again[j] = any(np.array_equal(v[j], np.roll(mine, k, axis=0)) for k in range(3))
+                r, t = r[~again], t[~again]
+                if not len(r):
+                    continue
+                shaded = float_to_unorm8(self.shade(record, t, px[r], py[r])).astype(np.int64)
+                close = (np.abs(shaded - colour[r]) <= slack[r, None]).all(axis=1)
+                found[r[close]] = True
+        return found
 
     def depth_error(self, pixels: np.ndarray) -> np.ndarray:
         """(k,) float64: the transform's rounding bound on the depth of the surface each pixel
