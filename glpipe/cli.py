@@ -68,20 +68,20 @@ def _parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("compare", help="render scenes with both backends and compare colour and depth")
     c.add_argument("scenes", nargs="+", help="scene TOML files (or shipped scene names)")
-    where = c.add_mutually_exclusive_group()
-    where.add_argument("-o", "--output", help="composite PNG (one scene only)")
-    where.add_argument("--out-dir", help="folder for one composite PNG per scene (SCENE.png)")
-    c.add_argument("--json", help="write the metrics of every scene to this JSON file")
-    c.add_argument("--report", help="folder for an HTML report (index.html, images beside it)")
-    c.add_argument("--size", type=_size, help="WxH, overrides every scene's render.size")
-    c.add_argument("--gl", choices=("auto", "egl", "osmesa"))
-    c.add_argument("--mode", choices=("spec", "tolerance"),
-                   help="spec (the default): accept exactly what the OpenGL spec permits, pixel by pixel; "
-                        "tolerance (the default when a --tol-* option is given): the scenes' [compare] thresholds")
-    c.add_argument("--expect", metavar="FILE",
-                   help="expected failures: a scene name a line, '#' and the reason after it; exit 0 when "
-                        "exactly those fail (a listed scene that passes is an unexpected pass)")
-    _tolerance_options(c)
+    _compare_options(c)
+
+    s = sub.add_parser("sweep", help="scene variants over a grid of key values: written out, or compared")
+    s.add_argument("base", help="the scene TOML file the variants start from")
+    s.add_argument("--set", action="append", default=[], required=True, metavar="KEY=VALUES", dest="sets",
+                   help="a key and its values: A:B:N (N values from A to B) or V1,V2,... (TOML values; bare words "
+                        "are strings), e.g. camera.fov_y=20:80:7 or render.shading=flat,phong; objects[1].scale=... "
+                        "names one object, objects.scale=... every one (repeatable: every combination is made)")
+    _generated_options(s, "variants")
+
+    z = sub.add_parser("fuzz", help="seeded random scenes from every declared key: written out, or compared")
+    z.add_argument("--count", type=_non_negative(int), default=100, help="how many scenes (default 100)")
+    z.add_argument("--seed", type=int, default=1, help="the run's seed: the same seed gives the same scenes")
+    _generated_options(z, "scenes")
 
     d = sub.add_parser("diff", help="compare two images with the same metrics and panels")
     d.add_argument("a", help="reference image (PNG, JPEG, ...)")
@@ -129,6 +129,42 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+
+
+def _compare_options(c) -> None:
+    """The options of compare, which sweep and fuzz --compare take too."""
+    where = c.add_mutually_exclusive_group()
+    where.add_argument("-o", "--output", help="composite PNG (one scene only)")
+    where.add_argument("--out-dir", help="folder for one composite PNG per scene (SCENE.png)")
+    c.add_argument("--json", help="write the metrics of every scene to this JSON file")
+    c.add_argument("--report", help="folder for an HTML report (index.html, images beside it)")
+    c.add_argument("--size", type=_size, help="WxH, overrides every scene's render.size")
+    c.add_argument("--gl", choices=("auto", "egl", "osmesa"))
+    c.add_argument("--mode", choices=("spec", "tolerance"),
+                   help="spec (the default): accept exactly what the OpenGL spec permits, pixel by pixel; "
+                        "tolerance (the default when a --tol-* option is given): the scenes' [compare] thresholds")
+    c.add_argument("--expect", metavar="FILE",
+                   help="expected failures: a scene name a line, '#' and the reason after it; exit 0 when "
+                        "exactly those fail (a listed scene that passes is an unexpected pass)")
+    c.add_argument("--jobs", type=_jobs, metavar="N",
+                   help="worker processes, each with its own GL context ('auto': one per core); the results are "
+                        "those of one process")
+    c.add_argument("--dask", metavar="ADDRESS",
+                   help="run the scenes on a Dask cluster: its scheduler's address, or 'local' for a LocalCluster "
+                        "of --jobs worker processes (needs pip install 'glpipe[dask]')")
+    c.add_argument("--junit", metavar="FILE", help="JUnit XML for CI: one testcase per scene, its failures as the message")
+    c.add_argument("--jsonl", metavar="FILE", help="one JSON line per scene, written as each scene finishes")
+    c.add_argument("--resume", metavar="FILE",
+                   help="a --jsonl file of an earlier run: the scenes it records (same file contents, same options) "
+                        "are not run again, their results are taken from it")
+    _tolerance_options(c)
+
+
+def _generated_options(parser, what: str) -> None:
+    parser.add_argument("--write", metavar="DIR", help=f"write the {what} as TOML files into DIR")
+    parser.add_argument("--compare", action="store_true",
+                        help=f"compare the {what} (all of compare's options apply)")
+    _compare_options(parser)
 
 
 def _tolerance_options(parser) -> None:
@@ -194,13 +230,13 @@ def _info(args) -> int:
     return 0
 
 
-def _progress(items: list, desc: str, unit: str):
-    """A progress bar on a terminal for more than one item (tqdm is imported only then)."""
-    if len(items) < 2 or not sys.stderr.isatty():
-        return items
+def _progress_bar(total: int, desc: str, unit: str):
+    """A progress bar on a terminal for more than one item (tqdm is imported only then), or None."""
+    if total < 2 or not sys.stderr.isatty():
+        return None
     from tqdm import tqdm
 
-    return tqdm(items, desc=desc, unit=unit, leave=False, file=sys.stderr)
+    return tqdm(total=total, desc=desc, unit=unit, leave=False, file=sys.stderr)
 
 
 def _make_folder(folder: Path) -> None:
@@ -216,114 +252,224 @@ def _write_json(path, data, outputs) -> None:
 
 
 def _compare(args) -> int:
-    import time
+    from .scene import load_scene
 
-    from concurrent.futures import ThreadPoolExecutor
+    scenes = [load_scene(name) for name in args.scenes]  # every input checked before any work
+    return _compare_scenes(args, list(args.scenes), scenes)
 
-    from .compare import compare
+
+def _compare_scenes(args, names: list[str], scenes: list, texts: list | None = None) -> int:
+    """Compare ``scenes`` (loaded already; ``names`` as given, ``texts`` the TOML of scenes that
+    are not files) serially, on --jobs worker processes or on a --dask cluster, then write the
+    pictures, --json, --junit and the --report; --jsonl is written as each scene finishes."""
+    from .batch import SceneJob, job_key
     from .outputs import Outputs
-    from .render import render
-    from .report import check_composite_size, thumb_names, write_report
+    from .report import check_composite_size, thumb_names, write_junit, write_report
 
-    if args.output and len(args.scenes) > 1:
-        raise GlpipeError(f"-o/--output takes one scene, got {len(args.scenes)}: use --out-dir DIR for several")
+    if args.output and len(names) > 1:
+        raise GlpipeError(f"-o/--output takes one scene, got {len(names)}: use --out-dir DIR for several")
     from .tolerances import KEYS
 
     if args.mode is None:
         args.mode = "tolerance" if any(getattr(args, f"tol_{k}") is not None for k in KEYS) else "spec"
-    from .scene import load_scene
-
-    scenes = [load_scene(name) for name in args.scenes]  # every input checked before any work
     expected = _read_expectations(args.expect) if args.expect else None
-    stems = _unique_stems(args.scenes)
+    resumed_records = _read_resume(args.resume) if args.resume else {}
+    stems = _unique_stems(names)
     if args.output or args.out_dir or args.report:
-        for name, scene in zip(args.scenes, scenes):
+        for name, scene in zip(names, scenes):
             check_composite_size(*(args.size or scene.render.size), name)
-    rows, results = [], {}
+    texts = texts or [None] * len(scenes)
     with Outputs() as out:
         for folder in filter(None, (args.out_dir, args.report)):
             out.folder(Path(folder))
-        for folder in {Path(p).parent for p in (args.output, args.json) if p}:
+        for folder in {Path(p).parent for p in (args.output, args.json, args.junit, args.jsonl) if p}:
             out.folder(folder)
-        out.check(args.output, args.json, str(Path(args.report) / "index.html") if args.report else None)
+        out.check(args.output, args.json, args.junit, args.jsonl,
+                  str(Path(args.report) / "index.html") if args.report else None)
         for stem in stems:  # every picture's target refused now if it is a folder, a device, ...
             if args.out_dir:
                 out.check(str(Path(args.out_dir) / f"{stem}.png"))
             if args.report:
                 out.check(*(str(Path(args.report) / f) for f in [f"{stem}.png", *thumb_names(stem)]))
 
-        def finish(name, stem, cpu, gpu, tolerance, seconds, spec):
-            """Compare one scene's renders, then draw and write its pictures (on the worker thread)."""
-            t0 = time.perf_counter()
-            result = compare(cpu, gpu, tolerance, spec=spec)
-            metrics = result.metrics()
-            metrics["seconds"] = {**seconds, "compare": time.perf_counter() - t0}
-            targets = [args.output] if args.output else []
+        def targets(stem):
+            found = [args.output] if args.output else []
             if args.out_dir:
-                targets.append(str(Path(args.out_dir) / f"{stem}.png"))
+                found.append(str(Path(args.out_dir) / f"{stem}.png"))
             if args.report:
-                targets.append(str(Path(args.report) / f"{stem}.png"))
-            targets = list({os.path.normpath(os.path.abspath(t)): t for t in targets}.values())  # --out-dir D --report D
-            t1 = time.perf_counter()
-            _write_pictures(result, stem, targets, args.report, out)
-            metrics["seconds"]["pictures"] = time.perf_counter() - t1
-            return name, stem, metrics
+                found.append(str(Path(args.report) / f"{stem}.png"))
+            return list({os.path.normpath(os.path.abspath(t)): t for t in found}.values())  # --out-dir D --report D
 
-        # the comparison and pictures of a scene are made on a second thread while the next scene
-        # renders; at most one scene waits for it, so memory stays bounded. Pictures go to
-        # temporary files, renamed together at the end (all the command's outputs, or none).
-        with ThreadPoolExecutor(max_workers=1) as worker:
-            pending = []
-            for name, stem, scene in _progress(list(zip(args.scenes, stems, scenes)), "compare", "scene"):
-                if args.size:
-                    scene = scene.with_size(args.size)
-                t0 = time.perf_counter()
-                gpu = render(scene, backend="gpu", gl=args.gl)
-                t1 = time.perf_counter()
-                spec = None
-                if args.mode == "spec":
-                    cpu, spec = _reference_with_evidence(scene, args.gl)
-                else:
-                    cpu = render(scene, backend="cpu")
-                t2 = time.perf_counter()
-                tolerance = _tolerance(args, scene)
-                if len(pending) >= 2:
-                    pending[-2].result()
-                pending.append(worker.submit(finish, name, stem, cpu, gpu, tolerance,
-                                             {"gpu": t1 - t0, "cpu": t2 - t1}, spec))
-            for job in pending:
-                name, stem, metrics = job.result()  # a failed write raises here
-                results[name] = metrics
-                if args.report:
-                    rows.append({"name": stem, "scene": name, "metrics": metrics, "composite": f"{stem}.png",
-                                 "thumbs": thumb_names(stem)})
+        suffixes = tuple(sorted({Path(t).suffix.lower() for t in targets(stems[0])})) if stems else ()
+        jobs = [SceneJob(k, name, stem, _tolerance(args, scene), args.mode, args.size, args.gl, suffixes,
+                         bool(args.report), scene, text=text)
+                for k, (name, stem, scene, text) in enumerate(zip(names, stems, scenes, texts))]
+        keys = {job.index: job_key(job) for job in jobs} if args.jsonl or args.resume else {}
+        resumed = {job.index: resumed_records[(job.name, keys[job.index])] for job in jobs
+                   if (job.name, keys.get(job.index)) in resumed_records}
+        stream = _JsonLines(args.jsonl, append=bool(args.resume) and _same_file(args.jsonl, args.resume))
+        metrics_of: dict[int, dict] = {}
+        bar = _progress_bar(len(jobs) - len(resumed), "compare", "scene")
+        try:
+            for index, record in sorted(resumed.items()):
+                metrics_of[index] = record["metrics"]
+                if not stream.appending:  # a new --jsonl file holds the whole run
+                    stream.write(record)
+
+            def on_result(outcome):
+                metrics_of[outcome.index] = outcome.metrics
+                for target in targets(outcome.stem) if outcome.composite else ():
+                    out.write_bytes(target, outcome.composite[Path(target).suffix.lower()])
+                for name, data in outcome.thumbs.items():
+                    out.write_bytes(Path(args.report) / name, data)
+                stream.write({"scene": outcome.name, "stem": outcome.stem, "key": keys.get(outcome.index),
+                              "metrics": outcome.metrics})
+                if bar is not None:
+                    bar.update()
+                    if bar.n == bar.total:
+                        bar.refresh()  # the last count shown too (tqdm draws at most every 0.1 s)
+
+            _run_jobs(args, [job for job in jobs if job.index not in resumed], on_result)
+        finally:
+            stream.close()
+            if bar is not None:
+                bar.close()
+        results = {}
+        for job in jobs:
+            results[job.name] = metrics_of[job.index]
         passed = all(m["passed"] for m in results.values())
         summary = {"passed": passed, "mode": args.mode, "scenes": results}
         if expected is not None:
             passed = _apply_expectations(results, stems, expected, summary)
         if args.json:
             _write_json(args.json, summary, out)
+        if args.junit:
+            write_junit(args.junit, results, out)
         if args.report:
             report = Path(args.report)
             written = {Path(p).name for p in out.written() if Path(p).parent == report}
+            for job in jobs:  # a resumed scene's pictures, where the earlier run left them
+                if job.index in resumed:
+                    written.update(f for f in [f"{job.stem}.png", *thumb_names(job.stem)] if (report / f).is_file())
+            rows = [{"name": job.stem, "scene": job.name, "metrics": metrics_of[job.index],
+                     "composite": f"{job.stem}.png", "thumbs": thumb_names(job.stem)} for job in jobs]
             index = write_report(report, rows, out, written)  # the page last: renamed after its images
     _print_table(results)
     if args.report:
         print(f"report: {index}")
+    crashed = [(name, m["error"]) for name, m in results.items() if m.get("error")]
+    for name, error in crashed:
+        print(f"glpipe: error: {name}: {error}", file=sys.stderr)
+    if crashed:
+        return INTERNAL_ERROR
     return 0 if passed else 1
 
 
-def _reference_with_evidence(scene, gl):
-    """The CPU render of ``scene`` with what spec mode needs: (Frame, (Evidence, subpixel bits))."""
-    from .cpu.pipeline import execute
-    from .gpu.renderer import get_renderer
-    from .plan import plan
-    from .spec import Evidence
+def _run_jobs(args, jobs: list, on_result) -> None:
+    """The jobs serially, on --jobs worker processes, or on the --dask cluster."""
+    from .batch import run_dask, run_processes, run_serial
 
-    evidence = Evidence(tuple(scene.size))
-    frame = execute(plan(scene), evidence)
-    bits = int(get_renderer(gl).context.ctx.info.get("GL_SUBPIXEL_BITS") or 4)
-    return frame, (evidence, bits)
+    workers = args.jobs or 1
+    if args.dask:
+        from .batch import dask_client
+
+        client = dask_client(args.dask, args.jobs or os.cpu_count() or 1)
+        try:
+            run_dask(jobs, client, on_result, local=args.dask == "local")
+        finally:
+            cluster = client.cluster if args.dask == "local" else None
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    elif workers > 1 and len(jobs) > 1:
+        run_processes(jobs, workers, on_result)
+    else:
+        run_serial(jobs, on_result)
+
+
+def _jobs(text: str) -> int:
+    if text == "auto":
+        return os.cpu_count() or 1
+    try:
+        value = int(text)
+        if value < 1:
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1 or 'auto', got {text!r}") from None
+    return value
+
+
+def _same_file(a, b) -> bool:
+    if not a or not b:
+        return False
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.abspath(a) == os.path.abspath(b)
+
+
+class _JsonLines:
+    """--jsonl: one JSON object a line, flushed as each scene finishes, so a run that is stopped
+    keeps what it did (the one output written as it goes rather than at the end). Appending to
+    the file being resumed first drops a last line left half-written."""
+
+    def __init__(self, path, append: bool):
+        self.handle = None
+        self.appending = append
+        if not path:
+            return
+        from .outputs import check_target
+
+        real = check_target(path)
+        try:
+            if append and real.exists():
+                data = real.read_bytes()
+                self.handle = open(real, "r+b")
+                self.handle.truncate(data.rfind(b"\n") + 1)
+                self.handle.seek(0, os.SEEK_END)
+            else:
+                self.handle = open(real, "wb")
+        except OSError as exc:
+            raise GlpipeError(f"{path}: cannot write: {exc.strerror or exc}") from None
+
+    def write(self, record: dict) -> None:
+        if self.handle is not None:
+            self.handle.write(json.dumps(record, allow_nan=False).encode("utf-8") + b"\n")
+            self.handle.flush()
+
+    def close(self) -> None:
+        if self.handle is not None:
+            self.handle.close()
+
+
+def _read_resume(path) -> dict:
+    """(scene name, key) -> record, from a --jsonl file; a half-written last line is left out,
+    and so is a scene recorded with an error (it runs again)."""
+    from .errors import SceneError
+    from .outputs import read_input
+
+    if not os.path.lexists(path):
+        return {}  # nothing done yet: `--jsonl F --resume F` works from the first run on
+    data = read_input(path, "--resume file", 1 << 30, SceneError)
+    lines = data.split(b"\n")
+    done = {}
+    for number, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+            key = (record["scene"], record["key"])
+            metrics = record["metrics"]
+            if not isinstance(metrics, dict) or "passed" not in metrics:
+                raise ValueError
+        except (ValueError, KeyError, TypeError):
+            if number == len(lines):  # the last line, cut short by a stopped run
+                continue
+            raise SceneError(f"{path}:{number}: expected a line of glpipe compare --jsonl "
+                             '({"scene": ..., "key": ..., "metrics": ...})') from None
+        if not metrics.get("error"):
+            done[key] = record
+    return done
 
 
 def _read_expectations(path) -> dict:
@@ -376,19 +522,6 @@ def _apply_expectations(results: dict, stems: list, expected: dict, summary: dic
     return not unexpected_failures and not unexpected_passes
 
 
-def _write_pictures(result, stem: str, targets: list, report_dir, outputs) -> None:
-    from .frame import write_png
-    from .report import composite_image, panels, write_thumbs
-
-    items = panels(result) if targets or report_dir else []
-    if targets:
-        picture = composite_image(result, stem, items)
-        for target in targets:
-            write_png(target, picture, outputs)
-    if report_dir:
-        write_thumbs(report_dir, stem, result, items, outputs)
-
-
 def _unique_stems(names) -> list[str]:
     """A file stem per scene such that no two scenes' files (STEM.png, STEM.a.png, ...) collide,
     on a case-insensitive file system too."""
@@ -410,6 +543,10 @@ def _print_table(results: dict) -> None:
     header = f"{'scene':<28} {'verdict':<7} {'max':>4} {'over':>6} {'cover':>5} {'max|dz|':>8} {'FLIP':>7} {'PSNR':>6}"
     print(header)
     for name, m in results.items():
+        if m.get("error"):
+            print(f"{Path(name).stem[:28]:<28} {'ERROR':<7}")
+            print(f"    {m['error']}")
+            continue
         psnr = "inf" if m["psnr"] is None else f"{m['psnr']:.1f}"
         dz = "-" if m["depth_max_abs"] is None else f"{m['depth_max_abs']:.1e}"
         cover = "-" if m["coverage_mismatch"] is None else m["coverage_mismatch"]
@@ -418,6 +555,105 @@ def _print_table(results: dict) -> None:
               f"{cover:>5} {dz:>8} {m['flip_mean']:>7.2g} {psnr:>6}")
         for failure in m["failures"]:
             print(f"    {failure}")
+
+
+# the most variants or fuzz scenes one command makes (each is a scene file and a comparison)
+MAX_GENERATED = 100_000
+
+
+def _sweep(args) -> int:
+    """Variants of a base scene over the --set grid: written (--write DIR), compared (--compare)."""
+    import tomllib
+
+    from .outputs import read_input
+    from .scene import load_scene, parse_scene, resolve_scene_path
+    from .sweep import parse_set, rebase_files, to_toml, variants
+
+    if not args.write and not args.compare:
+        raise GlpipeError("sweep: expected --write DIR (write the variants), --compare (compare them), or both")
+    import math
+
+    sets = [parse_set(text) for text in args.sets]
+    count = math.prod(len(values) for _, values in sets)
+    if count > MAX_GENERATED:
+        raise GlpipeError(f"--set: {count} combinations, expected at most {MAX_GENERATED}")
+    base = resolve_scene_path(args.base)
+    load_scene(base)  # the base's own errors name the base, not a variant
+    data = tomllib.loads(read_input(base, "scene file", 16 << 20).decode("utf-8"))
+    folder = Path(args.write) if args.write else base.parent
+    names, scenes, texts = [], [], []
+    for name, variant in variants(data, sets, base.stem):
+        text = to_toml(rebase_files(variant, base.parent, folder) if args.write else variant)
+        path = folder / f"{name}.toml"
+        scenes.append(parse_scene(text, path))  # a value the loader refuses: exit 2 naming the variant
+        names.append(str(path) if args.write else path.name)  # NAME.toml: a dot in a value stays in the stem
+        texts.append(text.encode("utf-8"))
+    if args.write:
+        _write_generated(folder, names, texts)
+    if not args.compare:
+        return 0
+    return _compare_scenes(args, names, scenes, texts)
+
+
+def _fuzz(args) -> int:
+    """Seeded random scenes (glpipe.fuzz, benchmarks/fuzz_scenes.py's generator): written
+    (--write DIR), compared (--compare); the scenes the loader refuses are counted, not compared."""
+    import tempfile
+
+    from .errors import SceneError
+    from .fuzz import VOLUME_FILE, _write_volume, make_scene, scene_name, scene_seed, to_toml
+    from .scene import parse_scene
+
+    if not args.write and not args.compare:
+        raise GlpipeError("fuzz: expected --write DIR (write the scenes), --compare (compare them), or both")
+    if args.count > MAX_GENERATED:
+        raise GlpipeError(f"--count: expected at most {MAX_GENERATED}, got {args.count}")
+    with tempfile.TemporaryDirectory(prefix="glpipe-fuzz-") as scratch:
+        folder = Path(args.write) if args.write else Path(scratch)
+        _make_folder(folder)
+        _write_volume_file(folder, VOLUME_FILE, _write_volume)  # the scenes' volume texture, beside them
+        names, scenes, texts, refused = [], [], [], 0
+        for index in range(args.count):
+            name = scene_name(args.seed, index)
+            text = to_toml(make_scene(scene_seed(args.seed, index))[0], f"glpipe fuzz --seed {args.seed}, scene {index}")
+            path = folder / f"{name}.toml"
+            try:
+                scene = parse_scene(text, path)
+            except SceneError:
+                refused += 1
+                continue
+            names.append(str(path) if args.write else path.name)
+            scenes.append(scene)
+            texts.append(text.encode("utf-8"))
+        if args.write:
+            _write_generated(folder, names, texts)
+        print(f"glpipe fuzz: {args.count} scenes (seed {args.seed}): {len(scenes)} accepted, {refused} refused by the "
+              "loader (its rules, not findings)", file=sys.stderr)
+        if not args.compare or not scenes:
+            return 0
+        return _compare_scenes(args, names, scenes, texts)
+
+
+def _write_volume_file(folder: Path, name: str, write) -> None:
+    """The fuzz scenes' volume file, written whole (through a scratch folder and a rename)."""
+    import tempfile
+
+    from .outputs import write_bytes
+
+    with tempfile.TemporaryDirectory(dir=folder, prefix=".glpipe-") as scratch:
+        write(Path(scratch))
+        write_bytes(folder / name, (Path(scratch) / name).read_bytes())
+
+
+def _write_generated(folder: Path, paths: list, texts: list) -> None:
+    """Generated scene files (their paths in ``folder``), all or none."""
+    from .outputs import Outputs
+
+    with Outputs() as out:
+        out.folder(folder)
+        for path, text in zip(paths, texts):
+            out.write_bytes(path, text)
+    print(f"wrote {len(paths)} scene(s) to {folder}", file=sys.stderr)
 
 
 def _diff(args) -> int:
@@ -569,7 +805,8 @@ def _watch(args) -> int:
         return 0
 
 
-COMMANDS = {"render": _render, "compare": _compare, "diff": _diff, "play": _play, "info": _info}
+COMMANDS = {"render": _render, "compare": _compare, "sweep": _sweep, "fuzz": _fuzz, "diff": _diff, "play": _play,
+            "info": _info}
 
 
 def main(argv=None) -> int:

@@ -212,6 +212,20 @@ def link(name: str) -> str:
     return "./" + quote(name, safe="")
 
 
+# rows a report page shows at once (the viewer picks 25 to 500; the address keeps the choice)
+PAGE_ROWS = 50
+VERDICTS = ("failed", "error", "expected", "passed")
+
+
+def verdict_of(metrics: dict) -> str:
+    """passed | failed | expected (a listed expected failure) | error (no comparison was made)."""
+    if metrics.get("error"):
+        return "error"
+    if metrics["passed"]:
+        return "passed"
+    return "expected" if metrics.get("expected_failure") else "failed"
+
+
 def write_report(folder, rows: list[dict], outputs: Outputs | None = None, written=None) -> Path:
     """A self-contained index.html (images beside it) with a row per scene, worst first.
 
@@ -219,6 +233,10 @@ def write_report(folder, rows: list[dict], outputs: Outputs | None = None, writt
     ``folder``), "thumbs" (list of file names) and "seconds" (dict of timings).
     written: the file names in ``folder`` this command wrote; the page links to those only.
     outputs: the command's transaction, so the page is committed with its images (or not at all).
+
+    Over thousands of scenes the page stays usable: a script shows PAGE_ROWS rows at a time with
+    a filter by verdict (the choice kept in the address, ``#verdict=failed&page=2``), and images
+    load only when their row is shown. Without the script every row is shown.
     """
     import html
 
@@ -228,23 +246,34 @@ def write_report(folder, rows: list[dict], outputs: Outputs | None = None, writt
         return f'<a href="{html.escape(link(name))}">{text}</a>'
 
     folder = Path(folder)
-    ordered = sorted(rows, key=lambda r: (r["metrics"]["passed"], -r["metrics"]["pixels_over_tol"],
+    ordered = sorted(rows, key=lambda r: (VERDICTS.index(verdict_of(r["metrics"])) if not r["metrics"]["passed"] else 9,
+                                          -(r["metrics"]["pixels_over_tol"] or 0),
                                           -(r["metrics"]["flip_mean"] or 0.0), r["name"]))
-    failed = sum(not r["metrics"]["passed"] for r in rows)
+    counts = {v: 0 for v in VERDICTS}
+    for r in rows:
+        counts[verdict_of(r["metrics"])] += 1
+    failed = len(rows) - counts["passed"]
     keys = ("max_abs", "mean_abs", "rmse", "psnr", "pixels_over_tol", "coverage_mismatch", "depth_max_abs", "flip_mean")
     head = "".join(f"<th>{k}</th>" for k in keys)
+    shown = {"passed": '<span class="ok">passed</span>', "failed": '<span class="bad">FAILED</span>',
+             "expected": '<span class="expected">expected failure</span>', "error": '<span class="bad">ERROR</span>'}
     body = []
     for r in ordered:
         m = r["metrics"]
-        verdict = '<span class="ok">passed</span>' if m["passed"] else '<span class="bad">FAILED</span>'
+        verdict = verdict_of(m)
         why = "<br>".join(html.escape(f) for f in m["failures"])
-        thumbs = "".join(a_link(t, f'<img src="{html.escape(link(t))}" alt="{html.escape(t)}">') for t in r["thumbs"]
-                         if written is None or t in written)
-        cells = "".join(f"<td>{'∞' if k == 'psnr' and m[k] is None else html.escape(_cell(m[k]))}</td>" for k in keys)
+        thumbs = "".join(a_link(t, f'<img loading="lazy" src="{html.escape(link(t))}" alt="{html.escape(t)}">')
+                         for t in r["thumbs"] if written is None or t in written)
+        cells = "".join(f"<td>{'∞' if k == 'psnr' and m[k] is None and verdict != 'error' else html.escape(_cell(m[k]))}</td>"
+                        for k in keys)
         body.append(
-            f'<tr><td class="name">{a_link(r["composite"], html.escape(r["name"]))}'
+            f'<tr data-verdict="{verdict}"><td class="name">{a_link(r["composite"], html.escape(r["name"]))}'
             f'<div class="path">{html.escape(str(r["scene"]))}</div><div class="why">{why}</div></td>'
-            f"<td>{verdict}</td><td class=\"thumbs\">{thumbs}</td>{cells}</tr>")
+            f"<td>{shown[verdict]}</td><td class=\"thumbs\">{thumbs}</td>{cells}</tr>")
+    options = "".join(f'<option value="{v}">{v} ({counts[v]})</option>' for v in VERDICTS if counts[v])
+    summary = f"{len(rows)} scenes, {counts['passed']} passed, {failed} failed"
+    if counts["expected"] or counts["error"]:
+        summary += f" ({counts['expected']} expected, {counts['error']} with errors)"
     page = f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>glpipe compare: {len(rows)} scenes, {failed} failed</title>
 <style>
@@ -260,15 +289,61 @@ td.name a {{ font-weight: 600; }}
 .why {{ color: #b00020; font-size: 12px; max-width: 260px; }}
 .ok {{ color: #137333; font-weight: 600; }}
 .bad {{ color: #b00020; font-weight: 700; }}
+.expected {{ color: #8a5a00; font-weight: 600; }}
 td.thumbs {{ white-space: nowrap; }}
 td.thumbs img {{ height: 96px; margin-right: 4px; image-rendering: pixelated; border: 1px solid #ccc; }}
+#pager {{ margin: 0 0 12px; }}
+#pager[hidden] {{ display: none; }}
+#pager button {{ margin: 0 4px; }}
+tr[hidden] {{ display: none; }}
 </style></head><body>
 <h1>glpipe compare — CPU reference vs GPU</h1>
-<p class="summary">{len(rows)} scenes, {len(rows) - failed} passed, {failed} failed. Worst first; click a name for its composite.</p>
+<p class="summary">{summary}. Worst first; click a name for its composite.</p>
+<div id="pager" hidden>
+<label>verdict <select id="verdict"><option value="all">all ({len(rows)})</option>{options}</select></label>
+<label>rows a page <select id="per"><option>25</option><option>50</option><option>100</option><option>500</option></select></label>
+<button id="prev" type="button">&larr; previous</button><span id="where"></span><button id="next" type="button">next &rarr;</button>
+</div>
 <table><thead><tr><th>scene</th><th>verdict</th><th>CPU · GPU · mask</th>{head}</tr></thead>
-<tbody>
+<tbody id="rows">
 {chr(10).join(body)}
-</tbody></table></body></html>
+</tbody></table>
+<script>
+(function () {{
+  var rows = Array.prototype.slice.call(document.getElementById("rows").rows);
+  var verdict = document.getElementById("verdict"), per = document.getElementById("per");
+  function state() {{
+    var s = {{verdict: "all", page: 1, per: {PAGE_ROWS}}};
+    location.hash.replace(/^#/, "").split("&").forEach(function (part) {{
+      var kv = part.split("=");
+      if (kv[0] === "verdict") s.verdict = decodeURIComponent(kv[1] || "all");
+      if (kv[0] === "page" || kv[0] === "per") s[kv[0]] = Math.max(1, parseInt(kv[1], 10) || 1);
+    }});
+    return s;
+  }}
+  function go(s) {{ location.hash = "verdict=" + encodeURIComponent(s.verdict) + "&page=" + s.page + "&per=" + s.per; }}
+  function show() {{
+    var s = state();
+    var match = rows.filter(function (r) {{ return s.verdict === "all" || r.dataset.verdict === s.verdict; }});
+    var pages = Math.max(1, Math.ceil(match.length / s.per));
+    s.page = Math.min(s.page, pages);
+    var first = (s.page - 1) * s.per, visible = new Set(match.slice(first, first + s.per));
+    rows.forEach(function (r) {{ r.hidden = !visible.has(r); }});
+    verdict.value = s.verdict;
+    per.value = String(s.per);
+    document.getElementById("where").textContent = "page " + s.page + " of " + pages + " (" + match.length + " scenes)";
+    document.getElementById("prev").disabled = s.page <= 1;
+    document.getElementById("next").disabled = s.page >= pages;
+    document.getElementById("pager").hidden = false;
+  }}
+  verdict.onchange = function () {{ var s = state(); s.verdict = verdict.value; s.page = 1; go(s); }};
+  per.onchange = function () {{ var s = state(); s.per = parseInt(per.value, 10); s.page = 1; go(s); }};
+  document.getElementById("prev").onclick = function () {{ var s = state(); s.page -= 1; go(s); }};
+  document.getElementById("next").onclick = function () {{ var s = state(); s.page += 1; go(s); }};
+  window.addEventListener("hashchange", show);
+  show();
+}})();
+</script></body></html>
 """
     path = folder / "index.html"
     data = page.encode("utf-8")
@@ -277,6 +352,52 @@ td.thumbs img {{ height: 96px; margin-right: 4px; image-rendering: pixelated; bo
     else:
         atomic_write(path, lambda handle: handle.write(data))
     return path
+
+
+def write_junit(path, results: dict, outputs: Outputs | None = None) -> None:
+    """JUnit XML for CI: one testcase per scene (``results``: scene name -> metrics, in order).
+
+    A failing scene is a <failure> whose message is its first reason (all of them in the body),
+    a scene with no comparison (its workers died) an <error>, a listed expected failure is
+    <skipped>, and a listed scene that passed is a <failure> (an unexpected pass).
+    """
+    import xml.etree.ElementTree as ET
+
+    counts = {"tests": len(results), "failures": 0, "errors": 0, "skipped": 0}
+    total = 0.0
+    cases = []
+    for name, m in results.items():
+        seconds = sum(v for v in (m.get("seconds") or {}).values() if isinstance(v, (int, float)))
+        total += seconds
+        case = ET.Element("testcase", classname="glpipe.compare", name=str(name), time=f"{seconds:.3f}")
+        verdict = verdict_of(m)
+        reasons = list(m.get("failures") or [])
+        if verdict == "error":
+            counts["errors"] += 1
+            ET.SubElement(case, "error", message=m["error"], type="worker").text = m["error"]
+        elif verdict == "expected":
+            counts["skipped"] += 1
+            ET.SubElement(case, "skipped", message=f"expected failure: {m.get('expected_reason') or 'listed'}").text = \
+                "\n".join(reasons)
+        elif verdict == "failed":
+            counts["failures"] += 1
+            ET.SubElement(case, "failure", message=reasons[0] if reasons else "failed",
+                          type=m.get("mode") or "compare").text = "\n".join(reasons)
+        elif m.get("expected_failure"):
+            counts["failures"] += 1
+            ET.SubElement(case, "failure", message="unexpected pass: listed as an expected failure",
+                          type="unexpected-pass").text = m.get("expected_reason") or ""
+        cases.append(case)
+    attributes = {k: str(v) for k, v in counts.items()}
+    suites = ET.Element("testsuites", name="glpipe compare", time=f"{total:.3f}", **attributes)
+    suite = ET.SubElement(suites, "testsuite", name="glpipe compare", time=f"{total:.3f}", **attributes)
+    suite.extend(cases)
+    ET.indent(suites)
+    data = ET.tostring(suites, encoding="utf-8", xml_declaration=True) + b"\n"
+    if outputs is not None:
+        outputs.write_bytes(path, data)
+    else:
+        atomic_write(path, lambda handle: handle.write(data))
 
 
 THUMBS = ("a", "b", "mask")
@@ -290,8 +411,12 @@ def thumb_names(stem: str) -> list[str]:
 def write_thumbs(folder, stem: str, result: Comparison, items: list | None = None,
                  outputs: Outputs | None = None) -> list[str]:
     """Write the thumbnails of ``thumb_names`` (full-size panels; the page scales them)."""
-    items = items or panels(result)
     names = thumb_names(stem)
-    for name, (_, picture) in zip(names, (items[0], items[1], items[3])):
+    for name, picture in zip(names, thumb_pictures(items or panels(result))):
         write_png(Path(folder) / name, picture, outputs)
     return names
+
+
+def thumb_pictures(items: list) -> list[np.ndarray]:
+    """The (H, W, 3) uint8 panels of ``THUMBS`` from a comparison's ``panels``."""
+    return [items[0][1], items[1][1], items[3][1]]

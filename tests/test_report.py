@@ -99,7 +99,9 @@ def test_report_links_are_relative_and_percent_encoded(tmp_path):
     assert links and all(link.startswith("./") and ":" not in link and "(" not in link for link in links), links
     assert "./javascript%3Aalert%281%29.png" in links and "./javascript%3Aalert%281%29.a.png" in links
     assert not any("gone" in link for link in links)  # not written by the command: not linked
-    assert "<script>" not in page and "<b>" not in page and html.escape("a <script> & more") in page
+    # the page's one script is its own pager (at the end), never a scene's text
+    assert page.count("<script") == 1 and page.index("<script>") > page.index("</table>")
+    assert "<b>" not in page and html.escape("a <script> & more") in page
     assert link("../up") == "./..%2Fup" and link("a b?#.png") == "./a%20b%3F%23.png"
 
 
@@ -111,3 +113,47 @@ def test_report_of_a_scene_named_like_a_script(tmp_path):
     page = (tmp_path / "out" / "index.html").read_text()
     for link in re.findall(r'(?:src|href)="([^"]+)"', page):
         assert link.startswith("./javascript%3Aalert%281%29") and (tmp_path / "out" / unquote(link)).is_file()
+
+
+def dump_dom(page, tmp_path, fragment=""):
+    """The page's DOM after its script ran, as headless Chromium has it."""
+    result = subprocess.run([CHROMIUM, *FLAGS, f"--user-data-dir={tmp_path / 'profile'}", "--dump-dom",
+                             page.as_uri() + fragment], check=True, capture_output=True, text=True, timeout=120)
+    return result.stdout
+
+
+def visible_rows(dom):
+    return [(re.search(r'data-verdict="(\w+)"', tag).group(1), name) for tag, name in
+            re.findall(r'(<tr [^>]*>)<td class="name">(?:<a [^>]*>)?([^<]+)', dom) if " hidden" not in tag]
+
+
+def test_report_of_thousands_of_scenes_pages_and_filters(tmp_path):
+    """3000 rows: a page of them at a time, worst first, and a filter by verdict, in Chromium."""
+    from glpipe.report import write_report
+
+    def row(k):
+        failed, error = k % 7 == 0, k % 50 == 1
+        metrics = {"passed": not (failed or error), "pixels_over_tol": k % 100 if failed else 0, "flip_mean": 0.0,
+                   "failures": ["beyond tolerance"] if failed else [], "max_abs": 0, "mean_abs": 0.0, "rmse": 0.0,
+                   "psnr": None, "coverage_mismatch": 0, "depth_max_abs": 0.0}
+        if error:
+            metrics.update({k: None for k in ("max_abs", "pixels_over_tol", "psnr")}, error="worker died",
+                           failures=["worker died"])
+        return {"name": f"s{k:04d}", "scene": f"s{k:04d}.toml", "metrics": metrics, "composite": f"s{k:04d}.png",
+                "thumbs": []}
+
+    rows = [row(k) for k in range(3000)]
+    failed = [r["name"] for r in rows if r["metrics"]["failures"] == ["beyond tolerance"]]
+    errors = [r["name"] for r in rows if r["metrics"].get("error")]
+    page = write_report(tmp_path, rows, written=set())
+    dom = dump_dom(page, tmp_path)
+    shown = visible_rows(dom)
+    assert len(shown) == 50 and {v for v, _ in shown} == {"failed"}  # the first page: the worst
+    by_worst = sorted(failed, key=lambda n: (-(int(n[1:]) % 100), n))
+    assert [n for _, n in shown] == by_worst[:50]
+    assert f"page 1 of {-(-3000 // 50)} (3000 scenes)" in dom
+    passed = len(rows) - len(failed) - len(errors)
+    assert f"3000 scenes, {passed} passed, {len(failed) + len(errors)} failed (0 expected, {len(errors)} with errors)" in dom
+    dom = dump_dom(page, tmp_path, "#verdict=error&per=25&page=2")
+    assert visible_rows(dom) == [("error", n) for n in sorted(errors)[25:50]]
+    assert f"page 2 of {-(-len(errors) // 25)} ({len(errors)} scenes)" in dom

@@ -1,0 +1,274 @@
+"""Validation at scale: --jobs worker processes and a real Dask LocalCluster give the serial
+run's results; workers that die lose nothing; --junit, --jsonl and --resume."""
+from __future__ import annotations
+
+import json
+import shutil
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from conftest import SCENES, run_cli
+
+SIZE = ("--size", "24x24")
+
+# A sitecustomize (on PYTHONPATH for the subprocess and the workers it spawns): a scene whose
+# file stem starts with "crash" kills the worker process rendering it, every time; one starting
+# with "killonce" kills it the first time only (a marker file remembers); every scene rendered is
+# logged. The tests' way to kill a worker mid-run; glpipe itself has no hook for it.
+HOOK = """
+import os, signal
+import glpipe.batch as batch
+_render_pair = batch.render_pair
+def render_pair(job, scene):
+    marks = os.environ["GLPIPE_TEST_MARKS"]
+    with open(os.path.join(marks, "rendered.log"), "a") as log:
+        log.write(job.stem + "\\n")
+    with open(os.path.join(marks, "paths.log"), "a") as log:
+        log.write(str(scene.path) + "\\n")
+    if job.stem.startswith("crash"):
+        os.kill(os.getpid(), signal.SIGKILL)
+    if job.stem.startswith("killonce"):
+        marker = os.path.join(marks, job.stem)
+        if not os.path.exists(marker):
+            open(marker, "w").close()
+            os.kill(os.getpid(), signal.SIGKILL)
+    return _render_pair(job, scene)
+batch.render_pair = render_pair
+"""
+
+
+@pytest.fixture(scope="module")
+def corpus(tmp_path_factory):
+    """Scene files in a folder of their own (with the assets they name), one of them failing."""
+    folder = tmp_path_factory.mktemp("corpus")
+    shutil.copytree(SCENES / "assets", folder / "assets")
+    for name in ("phong_sphere", "textured_mesh", "volume_box"):
+        shutil.copy(SCENES / f"{name}.toml", folder)
+    (folder / "strict_torus.toml").write_text((SCENES / "blinn_torus.toml").read_text() + "\n[compare]\ndepth = 0.0\n")
+    (folder / "killonce.toml").write_text((SCENES / "trefoil.toml").read_text())
+    (folder / "crash.toml").write_text((SCENES / "phong_sphere.toml").read_text())
+    return folder
+
+
+NAMES = ["phong_sphere", "strict_torus", "textured_mesh", "killonce", "volume_box"]
+
+
+def hook_env(tmp_path):
+    hook = tmp_path / "hook"
+    hook.mkdir()
+    (hook / "sitecustomize.py").write_text(HOOK)
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    return {"PYTHONPATH": str(hook), "GLPIPE_TEST_MARKS": str(marks)}, marks
+
+
+def compare_run(corpus, out, names, *extra, env=None):
+    """glpipe compare over ``names`` with every output; (CompletedProcess, out folder)."""
+    out.mkdir()
+    result = run_cli("compare", *(corpus / f"{n}.toml" for n in names), *SIZE, "--mode", "tolerance",
+                     "--json", out / "m.json", "--junit", out / "j.xml", "--jsonl", out / "m.jsonl",
+                     "--out-dir", out / "pictures", "--report", out / "report", *extra, env=env)
+    return result, out
+
+
+def without_seconds(path) -> dict:
+    data = json.loads(path.read_text())
+    for metrics in data["scenes"].values():
+        metrics.pop("seconds", None)
+    return data
+
+
+def files(folder) -> dict:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+def junit_cases(path) -> list:
+    root = ET.parse(path).getroot()
+    return [(c.get("name"), [(e.tag, e.get("message"), e.text) for e in c]) for c in root.iter("testcase")]
+
+
+@pytest.fixture(scope="module")
+def serial(corpus, tmp_path_factory):
+    result, out = compare_run(corpus, tmp_path_factory.mktemp("serial") / "out", NAMES)
+    assert result.returncode == 1, result.stderr  # the strict torus fails
+    return result, out
+
+
+def assert_same_as_serial(serial, out, names=NAMES):
+    result, ref = serial
+    data, want = without_seconds(out / "m.json"), without_seconds(ref / "m.json")
+    assert list(data["scenes"]) == list(want["scenes"])[:len(names)]
+    for name in data["scenes"]:
+        assert data["scenes"][name] == want["scenes"][name], name
+    for folder in ("pictures", "report"):
+        got, expected = files(out / folder), files(ref / folder)
+        for name, data_ in got.items():
+            if name != "index.html":
+                assert data_ == expected[name], name
+
+
+def test_jobs_give_the_serial_results_though_a_worker_is_killed(serial, corpus, tmp_path):
+    env, marks = hook_env(tmp_path)
+    result, out = compare_run(corpus, tmp_path / "out", NAMES, "--jobs", "2", env=env)
+    assert result.returncode == serial[0].returncode == 1, result.stderr
+    assert (marks / "killonce").exists()  # the worker rendering it was killed ...
+    rendered = (marks / "rendered.log").read_text().split()
+    assert sorted(rendered) == sorted(NAMES + ["killonce"])  # ... and the scene run again elsewhere
+    assert_same_as_serial(serial, out)
+    assert files(out / "report")["index.html"] == files(serial[1] / "report")["index.html"]
+    assert junit_cases(out / "j.xml") == junit_cases(serial[1] / "j.xml")
+    table = [l for l in result.stdout.splitlines() if not l.startswith("report:")]
+    assert table == [l for l in serial[0].stdout.splitlines() if not l.startswith("report:")]  # in the given order
+
+
+def test_a_scene_that_crashes_its_worker_is_that_scenes_error(corpus, tmp_path):
+    env, marks = hook_env(tmp_path)
+    result = run_cli("compare", corpus / "crash.toml", corpus / "phong_sphere.toml", *SIZE, "--jobs", "2",
+                     "--json", tmp_path / "m.json", "--junit", tmp_path / "j.xml", env=env)
+    assert result.returncode == 3, result.stderr
+    assert (marks / "rendered.log").read_text().split().count("crash") == 2  # tried on two workers
+    line = [l for l in result.stderr.splitlines() if "crash.toml" in l]
+    assert len(line) == 1 and "died on this scene 2 times (the last: killed by signal SIGKILL)" in line[0]
+    scenes = json.loads((tmp_path / "m.json").read_text())["scenes"]
+    crashed, fine = scenes[str(corpus / "crash.toml")], scenes[str(corpus / "phong_sphere.toml")]
+    assert crashed["passed"] is False and "SIGKILL" in crashed["error"]
+    assert fine["passed"] is True and fine["max_abs"] == 0
+    cases = dict(junit_cases(tmp_path / "j.xml"))
+    assert cases[str(corpus / "crash.toml")][0][0] == "error" and cases[str(corpus / "phong_sphere.toml")] == []
+
+
+def test_dask_local_cluster_gives_the_serial_results_through_killed_and_crashed_workers(serial, corpus, tmp_path):
+    """A real LocalCluster of 2 worker processes: one worker killed mid-run (its scene is
+    run again elsewhere), one scene that kills every worker it reaches (that scene's error)."""
+    env, marks = hook_env(tmp_path)
+    result, out = compare_run(corpus, tmp_path / "out", NAMES + ["crash"], "--dask", "local", "--jobs", "2", env=env)
+    assert result.returncode == 3, result.stderr
+    assert (marks / "killonce").exists()
+    rendered = (marks / "rendered.log").read_text().split()
+    assert rendered.count("crash") == 2 and rendered.count("killonce") == 2
+    assert sorted(set(rendered)) == sorted(NAMES + ["crash"])
+    # every task rendered the bundle it carried, unpacked on the worker, not the files here
+    paths = (marks / "paths.log").read_text().splitlines()
+    assert len(paths) == len(rendered) and all("glpipe-task-" in p and str(corpus) not in p for p in paths)
+    data = without_seconds(out / "m.json")
+    crashed = data["scenes"].pop(str(corpus / "crash.toml"))
+    assert crashed["passed"] is False and "died on this scene 2 times" in crashed["error"]
+    (out / "m.json").write_text(json.dumps(data))
+    assert_same_as_serial(serial, out)
+    assert [l for l in result.stderr.splitlines() if l.startswith("glpipe:")] == \
+        [f"glpipe: error: {corpus / 'crash.toml'}: {crashed['error']}"]
+
+
+def test_dask_at_an_address_runs_on_that_cluster(serial, corpus, tmp_path):
+    """--dask ADDRESS: the command is a client of a cluster it did not start (and leaves running)."""
+    import logging
+
+    import distributed
+
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  silence_logs=logging.CRITICAL) as cluster:
+        result, out = compare_run(corpus, tmp_path / "out", NAMES[:3], "--dask", cluster.scheduler_address)
+        assert result.returncode == 1, result.stderr
+        assert_same_as_serial(serial, out, NAMES[:3])
+        with distributed.Client(cluster) as client:
+            assert len(client.nthreads()) == 1  # still up, its worker too
+
+
+def test_dask_without_distributed_is_a_clear_error(tmp_path):
+    hook = tmp_path / "hook"
+    hook.mkdir()
+    (hook / "sitecustomize.py").write_text("import sys\nsys.modules['distributed'] = None  # as if not installed\n")
+    result = run_cli("compare", SCENES / "phong_sphere.toml", *SIZE, "--dask", "local", env={"PYTHONPATH": str(hook)})
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert result.stderr.strip() == "glpipe: error: --dask: needs dask.distributed, which is not installed: " \
+                                    "pip install 'glpipe[dask]'"
+
+
+def test_dask_is_imported_only_when_asked_for(tmp_path):
+    code = ("import sys; from glpipe.cli import main; "
+            f"code = main(['compare', {str(SCENES / 'phong_sphere.toml')!r}, {str(SCENES / 'trefoil.toml')!r}, "
+            "'--size', '16x16', '--jobs', '2', "
+            f"'--junit', {str(tmp_path / 'j.xml')!r}]); "
+            "print(code, sorted(m for m in ('dask', 'distributed') if m in sys.modules))")
+    import subprocess
+    import sys
+
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert result.stdout.splitlines()[-1] == "0 []", result.stderr
+
+
+def test_a_bundle_carries_the_scene_and_its_assets(gl, corpus, tmp_path):
+    """A Dask task's scene travels as bytes: it renders the same with its files gone."""
+    from glpipe.batch import SceneJob, bundle_scene, run_job
+    from glpipe.scene import load_scene
+    from glpipe.tolerances import DEFAULT
+
+    copy = tmp_path / "copy"
+    shutil.copytree(corpus, copy)
+    shutil.copytree(SCENES / "validation" / "assets", copy / "validation_assets")
+    seam = (SCENES / "validation" / "cubemap_seam.toml").read_text().replace("assets/", "validation_assets/")
+    (copy / "seam.toml").write_text(seam)
+    outcomes = {}
+    for name in ("textured_mesh", "volume_box", "seam"):
+        scene = load_scene(copy / f"{name}.toml")
+        bundle = bundle_scene(scene)
+        assert dict(bundle.files)[bundle.scene] == (copy / f"{name}.toml").read_bytes()
+        job = dict(index=0, name=name, stem=name, tolerance=DEFAULT, size=(24, 24), composite=(".png",))
+        outcomes[name] = (run_job(SceneJob(**job, scene=scene)), SceneJob(**job, bundle=bundle))
+    names = {name: sorted(p for p, _ in job.bundle.files) for name, (_, job) in outcomes.items()}
+    assert names == {"textured_mesh": ["assets/trefoil.obj", "textured_mesh.toml"],
+                     "volume_box": ["assets/cloud.npy", "volume_box.toml"],
+                     "seam": ["seam.toml", "validation_assets/seam_cross.png"]}
+    shutil.rmtree(copy)  # no shared file system: the bundle alone renders the scene
+    for name, (local, job) in outcomes.items():
+        shipped = run_job(job)
+        local.metrics.pop("seconds"), shipped.metrics.pop("seconds")
+        assert shipped.metrics == local.metrics and shipped.composite == local.composite, name
+
+
+def test_jsonl_junit_and_resume(corpus, tmp_path):
+    env, marks = hook_env(tmp_path)
+    names = ["phong_sphere", "strict_torus", "volume_box"]
+    first, out = compare_run(corpus, tmp_path / "first", names, env=env)
+    assert first.returncode == 1
+    summary = json.loads((out / "m.json").read_text())["scenes"]
+    lines = [json.loads(l) for l in (out / "m.jsonl").read_text().splitlines()]
+    assert [l["scene"] for l in lines] == [str(corpus / f"{n}.toml") for n in names]
+    for line in lines:
+        assert line["metrics"] == summary[line["scene"]] and line["stem"] == line["scene"].rsplit("/", 1)[1][:-5]
+    cases = junit_cases(out / "j.xml")
+    assert [c[0] for c in cases] == [str(corpus / f"{n}.toml") for n in names]
+    failure = summary[str(corpus / "strict_torus.toml")]["failures"]
+    assert cases[1][1] == [("failure", failure[0], "\n".join(failure))] and cases[0][1] == cases[2][1] == []
+    root = ET.parse(out / "j.xml").getroot()
+    assert (root.get("tests"), root.get("failures"), root.get("errors")) == ("3", "1", "0")
+
+    # a run stopped after two scenes, the third line half written: resumed, only the rest is rendered
+    stopped = tmp_path / "stopped.jsonl"
+    text = (out / "m.jsonl").read_text().splitlines(keepends=True)
+    stopped.write_text(text[0] + text[1] + text[2][:40])
+    (marks / "rendered.log").unlink()
+    again = run_cli("compare", *(corpus / f"{n}.toml" for n in names), *SIZE, "--mode", "tolerance",
+                    "--resume", stopped, "--jsonl", stopped, "--json", tmp_path / "again.json", env=env)
+    assert again.returncode == 1, again.stderr
+    assert (marks / "rendered.log").read_text().split() == ["volume_box"]
+    resumed = json.loads((tmp_path / "again.json").read_text())["scenes"]
+    assert list(resumed) == list(summary)
+    for name in names[:2]:  # as recorded, to their timings
+        assert resumed[str(corpus / f"{name}.toml")] == summary[str(corpus / f"{name}.toml")]
+    rerun = {k: v for k, v in resumed[str(corpus / "volume_box.toml")].items() if k != "seconds"}
+    assert rerun == {k: v for k, v in summary[str(corpus / "volume_box.toml")].items() if k != "seconds"}
+    assert [json.loads(l)["scene"] for l in stopped.read_text().splitlines()] == [l["scene"] for l in lines]
+    # the same names with other options (here the size) are not the same scenes: all run again
+    (marks / "rendered.log").unlink()
+    other = run_cli("compare", *(corpus / f"{n}.toml" for n in names), "--size", "20x20", "--mode", "tolerance",
+                    "--resume", stopped, env=env)
+    assert other.returncode == 1 and sorted((marks / "rendered.log").read_text().split()) == sorted(names)
+
+
+def test_resume_refuses_a_file_that_is_not_jsonl(tmp_path):
+    bad = tmp_path / "bad.jsonl"
+    bad.write_text("not json\n{}\n")
+    result = run_cli("compare", SCENES / "phong_sphere.toml", *SIZE, "--resume", bad)
+    assert result.returncode == 2 and result.stderr.startswith(f"glpipe: error: {bad}:1: expected a line of glpipe compare")
