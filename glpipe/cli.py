@@ -237,7 +237,7 @@ def _stages(desc: str, names: tuple[str, ...]):
 
     from tqdm import tqdm
 
-    bar = tqdm(total=len(names), desc=desc, delay=max(delay, 0.0), leave=False, file=sys.stderr,
+    bar = tqdm(total=len(names), desc=desc, delay=max(delay, 0.0), leave=False, file=sys.stderr, mininterval=0,
                bar_format="{desc}{postfix} {n_fmt}/{total_fmt} [{elapsed}]", postfix=names[0])
     done = threading.Event()
 
