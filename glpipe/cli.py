@@ -573,6 +573,9 @@ COMMANDS = {"render": _render, "compare": _compare, "diff": _diff, "play": _play
 
 
 def main(argv=None) -> int:
+    # the CLI does no large linear algebra: a one-thread OpenBLAS spares every start creating and
+    # joining its thread pool (~30 ms); set before numpy is first imported, a user's setting wins
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from .outputs import install_signal_handlers, interrupted
 
     parser = _parser()
@@ -603,6 +606,19 @@ def main(argv=None) -> int:
 
 
 INTERNAL_ERROR = 3
+
+
+def run() -> None:
+    """The `glpipe` command: :func:`main`, then the process ends at once. Every output is written
+    and closed by then, and Python's own finalization (tearing down numpy, moderngl and the GL
+    driver, ~40 ms) would only delay the exit."""
+    code = main()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (BrokenPipeError, ValueError):  # a reader gone (`glpipe info | head`), or a stream already closed
+        pass
+    os._exit(code)
 
 
 def _interruptible(command, args) -> int:
@@ -666,4 +682,4 @@ def _internal_error(exc: BaseException, debug: bool) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

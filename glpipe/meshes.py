@@ -161,7 +161,10 @@ def icosphere(subdivisions: int = 3, radius: float = 1.0) -> Mesh:
     for _ in range(subdivisions):
         # one midpoint per unique edge, then each face becomes four
         edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
-        unique, inverse = np.unique(edges, axis=0, return_inverse=True)
+        # an edge (a, b), a < b, as the number a n + b: sorted as the rows (a, b) are, but one
+        # np.unique of integers instead of one of rows (several times faster)
+        keys, inverse = np.unique(edges[:, 0] * len(verts) + edges[:, 1], return_inverse=True)
+        unique = np.stack([keys // len(verts), keys % len(verts)], axis=1)
         mid = verts[unique[:, 0]] + verts[unique[:, 1]]
         mid /= np.linalg.norm(mid, axis=1, keepdims=True)
         m = len(faces)

@@ -431,6 +431,8 @@ def _shape_draws(scene) -> list:
     triangles for simple polygons, winding numbers for self-intersecting ones, a fragment shader's
     sign changes for curves and circles, the reference's own samples joined by GL_LINE_STRIP for
     explicit and parametric curves. The [clip] window is the scissor."""
+    if not scene.shapes:
+        return []  # and the shape modules stay unimported (start-up)
     from .expressions import parse
     from .shapes import circle_expression, explicit_points, parametric_points, pixel_index_view
     from .triangulate import is_simple, triangulate_ear_clipping, triangulate_fan

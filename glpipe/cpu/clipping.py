@@ -54,6 +54,20 @@ def outcodes(clip: np.ndarray, planes: np.ndarray | None = None) -> np.ndarray:
     return (outside * (1 << np.arange(len(planes)))).sum(axis=-1)
 
 
+def _view_volume_outcodes(clip: np.ndarray) -> np.ndarray:
+    """``outcodes`` of FINITE clip coordinates against PLANES, compared directly: with
+    coefficients 0 and +-1 (GUARD_BAND 1) each of plane_distances' sums is exactly z + w, w - z,
+    x + w, w - x, y + w or w - y (a zero product adds nothing but the sign of a zero, which
+    "< 0" does not see; an infinite coordinate would make it NaN, hence finite only)."""
+    assert GUARD_BAND == 1.0
+    c = clip.astype(np.float32, copy=False)
+    x, y, z, w = c[..., 0], c[..., 1], c[..., 2], c[..., 3]
+    codes = (z + w < 0).astype(np.int64)
+    for bit, outside in enumerate((w - z < 0, x + w < 0, w - x < 0, y + w < 0, w - y < 0), start=1):
+        codes |= outside.astype(np.int64) << bit
+    return codes
+
+
 def clip_triangles(clip: np.ndarray, varyings: np.ndarray, perspective: bool = True):
     """Clip (m, 3, 4) float32 triangles with (m, 3, k) float32 varyings against the view volume.
 
@@ -67,7 +81,7 @@ def clip_triangles(clip: np.ndarray, varyings: np.ndarray, perspective: bool = T
     finite = np.isfinite(clip).all(axis=(1, 2))
     codes = np.zeros((m, 3), dtype=np.int64)
     with np.errstate(invalid="ignore", over="ignore"):
-        codes[finite] = outcodes(clip[finite])
+        codes[finite] = _view_volume_outcodes(clip[finite])
     # w must be positive for a point to be inside: -w <= z <= w already implies w >= 0
     all_and = codes[:, 0] & codes[:, 1] & codes[:, 2]
     all_or = codes[:, 0] | codes[:, 1] | codes[:, 2]
@@ -83,6 +97,8 @@ def clip_triangles(clip: np.ndarray, varyings: np.ndarray, perspective: bool = T
         pieces_clip.append(c[fan])
         pieces_vary.append(v[fan])
         pieces_src.append(np.full(len(fan), i))
+    if len(pieces_clip) == 1:  # nothing was clipped: the accepted triangles are in input order
+        return pieces_clip[0], pieces_vary[0], pieces_src[0]
     out_clip = np.concatenate(pieces_clip)
     out_vary = np.concatenate(pieces_vary)
     source = np.concatenate(pieces_src)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import kernels, raster
 from .state import DEPTH_MAX, DepthState, Framebuffer, float_to_unorm8
 
 PRIMITIVE_BITS = 40
@@ -51,10 +52,15 @@ class VisibilityBuffer:
         if self.func == "lequal":
             rank = PRIMITIVE_MASK - 1 - rank  # the latest primitive has the smallest key
         key = (depth_fixed[passes].astype(np.uint64) << np.uint64(PRIMITIVE_BITS)) | rank
-        np.minimum.at(self.key, pixel[passes], key)
+        if kernels.enabled():
+            kernels.get().keep_minimum(self.key, *raster.fragment_arrays(pixel[passes]), key)
+        else:
+            np.minimum.at(self.key, pixel[passes], key)
 
     def winners(self):
         """(pixel (p,) int64, primitive (p,) int64, depth_fixed (p,) uint32) of every pixel drawn."""
+        if kernels.enabled():
+            return kernels.get().winners(self.key, EMPTY, self.func == "lequal", int(PRIMITIVE_MASK) - 1)
         drawn = np.flatnonzero(self.key != EMPTY)
         key = self.key[drawn]
         rank = key & PRIMITIVE_MASK
@@ -123,6 +129,9 @@ def blend(framebuffer: Framebuffer, pixel: np.ndarray, order: np.ndarray, rgba: 
     color = framebuffer.color.reshape(-1, 4)
     sort = np.lexsort((order, pixel))
     pixel, src = pixel[sort], float_to_unorm8(rgba[sort]).astype(np.int32)
+    if kernels.enabled() and color.flags.c_contiguous:
+        kernels.get().blend_sorted(color, *raster.fragment_arrays(pixel), src)
+        return
     first = np.r_[True, pixel[1:] != pixel[:-1]] if len(pixel) else np.zeros(0, bool)
     layer = np.arange(len(pixel)) - np.maximum.accumulate(np.where(first, np.arange(len(pixel)), 0))
     for k in range(int(layer.max()) + 1 if len(layer) else 0):

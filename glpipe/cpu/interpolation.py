@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import raster
+from . import kernels, raster
 
 
 @dataclass
@@ -27,6 +27,9 @@ class Interpolants:
 
     def at(self, triangle: np.ndarray, x: np.ndarray, y: np.ndarray, columns: slice = slice(None)) -> np.ndarray:
         """(k, c) float32 varyings (or some ``columns`` of them) at the centres of pixels (x, y)."""
+        if kernels.enabled() and self.inv_w is not None and raster.integers(x, y):
+            return kernels.get().evaluate_perspective(self.values[:, :, columns], self.inv_w,
+                                                      *raster.fragment_arrays(triangle, x, y))
         v = raster.evaluate_planes(self.values[:, :, columns], triangle, x, y)
         if self.inv_w is None:
             return v
@@ -39,6 +42,11 @@ class Interpolants:
         its neighbours in x and in y, each evaluated on this triangle's planes, as the helper
         invocations of pixels the triangle does not cover are.
         """
+        if kernels.enabled() and raster.integers(x, y):
+            values = self.values[:, :, columns]
+            perspective = self.inv_w is not None
+            return kernels.get().quad_derivatives(values, self.inv_w if perspective else values[:, :, :1], perspective,
+                                                  *raster.fragment_arrays(triangle, x, y))
         x0, y0 = x & ~1, y & ~1
         rows = raster.gather_planes(self.values[:, :, columns], triangle)
         inv_w = None if self.inv_w is None else raster.gather_planes(self.inv_w, triangle)

@@ -23,11 +23,11 @@ from ..environment import CubeMap
 from ..frame import Frame
 from ..plan import FRAME, IDS, PassInput, RenderedCube, plan
 from ..spec import SKY
-from . import assembly, clipping, interpolation, raster, workers
-from .fragment_ops import PainterBuffer, VisibilityBuffer, blend, depth_test_no_write, resolve_abuffer
+from . import assembly, clipping, interpolation, kernels, raster, workers
+from .fragment_ops import PRIMITIVE_MASK, PainterBuffer, VisibilityBuffer, blend, depth_test_no_write, resolve_abuffer
 from .programs import MeshUniforms, mesh_fragment_shader, mesh_uniforms, mesh_vertex_shader, sky_fragment_shader
 from .shapes import draw_shape
-from .state import Framebuffer, GLState, RasterState, Viewport, depth_to_fixed, fixed_to_depth, float_to_unorm8
+from .state import DEPTH_MAX, Framebuffer, GLState, RasterState, Viewport, depth_to_fixed, fixed_to_depth, float_to_unorm8
 from .witness import Witness, mipmapped
 
 
@@ -59,12 +59,15 @@ def pack(varyings: dict, n: int):
 SHADINGS = {"SHADING_FLAT": "flat", "SHADING_GOURAUD": "gouraud", "SHADING_PHONG": "phong"}
 
 
-def draw(state: GLState, item, uniforms: MeshUniforms, first_primitive: int, depth_test) -> DrawRecord:
+def draw(state: GLState, item, uniforms: MeshUniforms, first_primitive: int, depth_test,
+         visibility: VisibilityBuffer | None = None) -> DrawRecord:
     """glDrawElements(GL_TRIANGLES, ...) of a plan's mesh draw item, up to and including the
     depth test (glDrawArrays when its geometry has no indices).
 
     ``depth_test(pixel, depth_fixed, primitive, record, frags, z)`` is the per-fragment operation
     that receives every fragment (the visibility buffer for opaque draws); z is the float depth.
+    ``visibility``: the VisibilityBuffer that ``depth_test`` fills, when it is one; the compiled
+    kernels then run stages 6 to 8 as one loop (:func:`fused_visibility`).
     """
     size = (state.viewport.width, state.viewport.height)
     shading = next(SHADINGS[name] for name, _ in item.program.defines if name in SHADINGS)
@@ -93,10 +96,38 @@ def draw(state: GLState, item, uniforms: MeshUniforms, first_primitive: int, dep
     width = size[0]
     # 6. rasterization (14.6) -> 7. depth interpolation (14.6.3) -> 8. depth test (17.3.4)
     depth_plane = raster.planes(tris.window, tris.window[..., 2:3])
+    if visibility is not None and fused_visibility(visibility, state.depth, tris, depth_plane, first_primitive):
+        return record
     for frags in raster.rasterize(tris, size):
         z = raster.evaluate_planes(depth_plane, frags.triangle, frags.x, frags.y)[:, 0]
         depth_test(frags.y * width + frags.x, depth_to_fixed(z), frags.triangle + first_primitive, record, frags, z)
     return record
+
+
+# depth planes with every coefficient below this evaluate without overflow anywhere in a viewport
+FUSED_PLANE_LIMIT = 1e30
+
+
+def fused_visibility(vis: VisibilityBuffer, state, tris: raster.Triangles, depth_plane: np.ndarray,
+                     first_primitive: int) -> bool:
+    """Stages 6 to 8 for a visibility buffer as one compiled loop (kernels.py): the same spans,
+    depths and kept keys as raster.rasterize, raster.evaluate_planes, depth_to_fixed and
+    vis.depth_test. False (nothing done) without the kernels, or when a depth plane is not
+    finite or so large that the float32 evaluation could overflow: then the stages run one by one."""
+    if not kernels.enabled():
+        return False
+    if not state.test or state.func != vis.func or not state.write:
+        raise NotImplementedError("a visibility buffer batches draws with the depth test on and depth writes on")
+    if not (np.abs(depth_plane) < FUSED_PLANE_LIMIT).all():  # NaN fails the test too
+        return False
+    x0, x1, y0, y1 = raster.bounding_boxes(tris, vis.size)
+    A, B, C = raster.edge_coefficients(tris)
+    cleared = vis.depth.ndim == 0
+    before = np.ascontiguousarray(np.atleast_1d(vis.depth), dtype=np.uint32)
+    kernels.get().visibility_spans(x0, y0, x1 - x0 + 1, y1 - y0 + 1, A, B, C, depth_plane, first_primitive,
+                                   vis.size[0], vis.key, before, cleared, vis.func == "lequal", DEPTH_MAX,
+                                   int(PRIMITIVE_MASK) - 1)
+    return True
 
 
 def shade(rec: DrawRecord, tri: np.ndarray, x: np.ndarray, y: np.ndarray, lod=None) -> np.ndarray:
@@ -111,7 +142,7 @@ def shade_fragments(rec: DrawRecord, tri: np.ndarray, x: np.ndarray, y: np.ndarr
     """One thread's share of :func:`shade`."""
     values = rec.smooth.at(tri, x, y)
     smooth = {name: values[:, s] for name, s in rec.layout.items()}
-    flat = {name: a[tri] for name, a in rec.flat.items()}
+    flat = {name: np.take(a, tri, axis=0) for name, a in rec.flat.items()}
     derivatives = None
     if "v_uv" in rec.layout:
         derivatives = rec.smooth.quad_derivatives(tri, x, y, rec.layout["v_uv"])
@@ -122,18 +153,22 @@ def resolve(vis, records: list[DrawRecord], framebuffer: Framebuffer, witness=No
     """Shade the fragment each pixel kept and write colour (and depth, when the test writes it)."""
     pixels, primitives, depth = vis.winners()
     width = vis.size[0]
-    color = framebuffer.color.reshape(-1, 4)
+    pixel_words = framebuffer.color.reshape(-1, 4).view(np.uint32)[:, 0]
     if vis.writes_depth:
         framebuffer.depth.reshape(-1)[pixels] = depth
     for rec in records:
-        mine = (primitives >= rec.first_primitive) & (primitives < rec.first_primitive + len(rec.triangles))
-        if not mine.any():
+        # one draw in the batch has every winner (a slice: no copies)
+        mine = slice(None) if len(records) == 1 else \
+            (primitives >= rec.first_primitive) & (primitives < rec.first_primitive + len(rec.triangles))
+        shown = pixels[mine]
+        if not len(shown):
             continue
         if rec.object_id is not None:  # id.frag's twin: the object's id, nothing shaded
-            framebuffer.ids.reshape(-1)[pixels[mine]] = rec.object_id
+            framebuffer.ids.reshape(-1)[shown] = rec.object_id
             continue
-        px, py = pixels[mine] % width, pixels[mine] // width
-        color[pixels[mine]] = float_to_unorm8(shade(rec, primitives[mine] - rec.first_primitive, px, py))
+        py, px = np.divmod(shown, width)
+        rgba8 = np.ascontiguousarray(float_to_unorm8(shade(rec, primitives[mine] - rec.first_primitive, px, py)))
+        pixel_words[shown] = rgba8.view(np.uint32)[:, 0]  # a pixel's 4 bytes as one word: a faster scatter
         if witness is not None:
             witness.shaded(rec, pixels[mine], primitives[mine] - rec.first_primitive)
 
@@ -147,6 +182,7 @@ def render_scene(scene, ids: bool = False) -> Frame:
 def execute(the_plan, evidence=None) -> Frame:
     """Run every pass of ``the_plan``; the Frame holds its FRAME target. ``evidence``: a
     glpipe.spec.Evidence of the plan's size, filled while FRAME is drawn (for compare --mode spec)."""
+    kernels.note_render(sum(p.size[0] * p.size[1] for p in the_plan.passes))
     witness = Witness(evidence, shade) if evidence is not None else None
     targets: dict[str, Framebuffer] = {}
     rendered: dict = {}  # offscreen target name -> its colour (H, W, 4) uint8, GL rows
@@ -189,7 +225,8 @@ def run_pass(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | Non
             vis = batch[0]
             record = draw(gl_state(item, size), item, uniforms_of(item, rendered), first,
                           lambda pixel, depth_fixed, primitive, rec, frags, z: vis.depth_test(item.state.depth, pixel,
-                                                                                             depth_fixed, primitive))
+                                                                                             depth_fixed, primitive),
+                          vis if isinstance(vis, VisibilityBuffer) else None)
             batch[1].append(record)
             first += len(record.triangles)
             if witness is not None:

@@ -15,7 +15,7 @@ from ..constants import SOLID_TEXTURES
 from ..lighting import LightArrays, MaterialTerms
 from ..plan import MIN_FILTERS, WRAPS
 from .cubemap import sample_cube, sample_volume
-from .shading import dot, illuminate, normalize, reflect
+from .shading import dot, fragment_color, illuminate, normalize, reflect
 from .solid import solid_color
 from .texture import Sampler, level_of_detail, sample
 
@@ -208,12 +208,13 @@ def mesh_fragment_shader(shading: str, smooth: dict, flat: dict, u: MeshUniforms
         albedo = albedo * sample_volume(u.volume, (smooth["v_object_position"] - u.volume_min) / u.volume_size)
     if u.specular_map is not None:
         specular = specular * sample(u.specular_map, smooth["v_uv"], _lod(u.specular_map, uv_derivatives, lod))[:, :3]
-    color = np.clip(diffuse * albedo[:, :3] + specular + u.uniforms["u_emission"], F32(0), F32(1))
+    rgba = fragment_color(diffuse, albedo, specular, u.uniforms["u_emission"], u.opacity)
     if u.environment is not None and u.reflectivity > 0:
         # the environment seen in the mirror direction R = reflect(-V, N), mixed in by reflectivity
         R = reflect(normalize(smooth["v_world_position"] - u.eye), N)
-        color = color + F32(u.reflectivity) * (sample_cube(u.environment, R)[:, :3] - color)
-    return np.concatenate([color, (F32(u.opacity) * albedo[:, 3:4]).astype(F32)], axis=1)
+        color = rgba[:, :3]
+        rgba[:, :3] = color + F32(u.reflectivity) * (sample_cube(u.environment, R)[:, :3] - color)
+    return rgba
 
 
 def sky_fragment_shader(inverse_view_projection: np.ndarray, size, environment) -> np.ndarray:

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import kernels
 from .state import SUBPIXEL_BITS, RasterState, Viewport
 
 ONE = 1 << SUBPIXEL_BITS
@@ -175,6 +176,8 @@ def rasterize(tris: Triangles, size):
     # a triangle reaching far past the viewport can have a small box yet huge edge values
     extent = np.maximum(np.ptp(tris.X, axis=1), np.ptp(tris.Y, axis=1)) // ONE
     done = ~nonempty
+    if kernels.enabled():
+        yield from _kernel_fragments(done, side, x0, y0, box_w, box_h, A, B, C)
     for grid in GRID_SIDES:
         for compact in (True, False):
             sel = np.flatnonzero(~done & (side <= grid) & ((extent <= SMALL_EXTENT) == compact))
@@ -186,6 +189,22 @@ def rasterize(tris: Triangles, size):
     rest = np.flatnonzero(~done)
     if len(rest):
         yield from _span_fragments(rest, x0, y0, box_w, box_h, A, B, C)
+
+
+# boxes up to this side are scanned whole by the compiled kernel when it is on (kernels.py)
+KERNEL_SIDE = 128
+
+
+def _kernel_fragments(done, side, x0, y0, box_w, box_h, A, B, C):
+    """The compiled form of the grid test, for every box up to KERNEL_SIDE: each centre of the
+    box tested against the three edges; batches of at most BATCH_FRAGMENTS box pixels."""
+    sel = np.flatnonzero(~done & (side <= KERNEL_SIDE))
+    done[sel] = True
+    box_fragments = kernels.get().box_fragments
+    batch = np.cumsum(box_w[sel] * box_h[sel]) // BATCH_FRAGMENTS
+    for b in np.unique(batch):
+        chunk = sel[batch == b]
+        yield Fragments(*box_fragments(chunk, x0, y0, box_w, box_h, A, B, C))
 
 
 def _grid_fragments(sel, grid, x0, y0, box_w, box_h, A, B, C, dtype) -> Fragments:
@@ -288,4 +307,16 @@ def evaluate_gathered(rows: tuple, x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def evaluate_planes(plane: np.ndarray, triangle: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """(k, c) float32 the planes of ``triangle`` at the centres of pixels (x, y)."""
+    if kernels.enabled() and plane.dtype == np.float32 and integers(x, y):
+        return kernels.get().evaluate_planes(plane, *fragment_arrays(triangle, x, y))
     return evaluate_gathered(gather_planes(plane, triangle), x, y)
+
+
+def integers(*arrays) -> bool:
+    """Whether every array holds integers (pixel positions), as the compiled kernels take them."""
+    return all(np.asarray(a).dtype.kind in "iu" for a in arrays)
+
+
+def fragment_arrays(*arrays: np.ndarray) -> tuple:
+    """Fragment index arrays as int64, the one type the compiled kernels are built for."""
+    return tuple(np.asarray(a, dtype=np.int64) for a in arrays)

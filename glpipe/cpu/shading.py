@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..lighting import ATTENUATION_IDS, LightArrays, MaterialTerms
+from . import kernels
 
 F32 = np.float32
 
@@ -28,6 +29,8 @@ def length(v: np.ndarray) -> np.ndarray:
 def normalize(v: np.ndarray) -> np.ndarray:
     """GLSL normalize(): v * inversesqrt(dot(v, v)); a zero vector gives NaN, as GLSL leaves it
     undefined (no warning: the fragment's result is simply undefined)."""
+    if kernels.enabled() and v.ndim == 2 and v.shape[1] == 3 and v.dtype == F32:
+        return kernels.get().normalize(v)
     with np.errstate(divide="ignore", invalid="ignore"):
         return v * (F32(1.0) / np.sqrt(dot(v, v)))[..., None]
 
@@ -57,6 +60,9 @@ def illuminate(P: np.ndarray, N: np.ndarray, eye: np.ndarray, lights: LightArray
     at world points P with unit normals N."""
     P = P.astype(F32, copy=False)
     N = N.astype(F32, copy=False)
+    if kernels.enabled() and _all_float32(eye, lights.vectors, lights.coefficients, terms.ambient, terms.diffuse,
+                                          terms.specular):
+        return _illuminate_compiled(P, N, eye, lights, terms, shininess)
     to_eye = eye.astype(F32) - P
     V = normalize(to_eye)
     diffuse = np.broadcast_to(terms.ambient, P.shape).astype(F32)
@@ -79,7 +85,45 @@ def illuminate(P: np.ndarray, N: np.ndarray, eye: np.ndarray, lights: LightArray
             else:
                 s = dot(reflect(-L, N), V)
             # a light behind the surface (N.L <= 0) gives neither diffuse nor highlight
-            highlight = np.where((n_dot_l > 0) & (s > 0), np.power(np.maximum(s, F32(0)), n), F32(0.0))
+            highlight = _highlight(n_dot_l, s, n)
             diffuse = diffuse + att[:, None] * (terms.diffuse[p] * np.maximum(n_dot_l, F32(0.0))[:, None])
             specular = specular + att[:, None] * (terms.specular[p] * highlight[:, None])
     return diffuse.astype(F32), specular.astype(F32)
+
+
+def _all_float32(*arrays) -> bool:
+    return all(np.asarray(a).dtype == F32 for a in arrays)
+
+
+def _highlight(n_dot_l: np.ndarray, s: np.ndarray, shininess: float) -> np.ndarray:
+    """The specular highlight max(s, 0)^n where the light is in front (N.L > 0) and s > 0."""
+    lit = np.flatnonzero((n_dot_l > 0) & (s > 0))
+    highlight = np.zeros(np.shape(s), dtype=F32)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        # the power only where it is used: numpy's float32 power gives each element the same
+        # result whatever array it is in (tests/test_kernels.py)
+        highlight.reshape(-1)[lit] = np.power(np.asarray(s, dtype=F32).reshape(-1)[lit], F32(shininess))
+    return highlight
+
+
+def _illuminate_compiled(P, N, eye, lights: LightArrays, terms: MaterialTerms, shininess: float):
+    """illuminate() by the compiled kernels (kernels.py): the same operations, one loop per
+    point, with the highlight's power taken by numpy between the two halves."""
+    compiled = kernels.get()
+    count = lights.count
+    n_dot_l, s, att = compiled.light_terms(
+        np.ascontiguousarray(P), np.ascontiguousarray(N), np.ascontiguousarray(eye), lights.vectors, count,
+        lights.attenuation, lights.coefficients, bool(lights.blinn), ATTENUATION_IDS["seed"],
+        ATTENUATION_IDS["inverse_square"], ATTENUATION_IDS["gl"])
+    return compiled.light_sums(n_dot_l, _highlight(n_dot_l, s, shininess), att, np.ascontiguousarray(terms.ambient),
+                               np.ascontiguousarray(terms.diffuse), np.ascontiguousarray(terms.specular))
+
+
+def fragment_color(diffuse: np.ndarray, albedo: np.ndarray, specular: np.ndarray, emission: np.ndarray,
+                   opacity: float) -> np.ndarray:
+    """mesh.frag's output, (k, 4) float32: vec4(clamp(diffuse * albedo.rgb + specular + emission,
+    0, 1), opacity * albedo.a), from (k, 3) diffuse and specular, (k, 4) albedo, (3,) emission."""
+    if kernels.enabled() and _all_float32(diffuse, albedo, specular, emission):
+        return kernels.get().fragment_color(diffuse, albedo, specular, np.ascontiguousarray(emission), F32(opacity))
+    color = np.clip(diffuse * albedo[:, :3] + specular + emission, F32(0), F32(1))
+    return np.concatenate([color, (F32(opacity) * albedo[:, 3:4]).astype(F32)], axis=1)

@@ -57,7 +57,9 @@ class Framebuffer:
     def cleared(cls, size, clear_color, clear_depth=1.0) -> "Framebuffer":
         width, height = size
         color = np.empty((height, width, 4), dtype=np.uint8)
-        color[:] = float_to_unorm8(np.asarray(clear_color, dtype=np.float32))
+        # the clear colour's 4 bytes as one word, filled: many times faster than broadcasting (4,) bytes
+        word = np.ascontiguousarray(float_to_unorm8(np.asarray(clear_color, dtype=np.float32))).view(np.uint32)
+        color.view(np.uint32).fill(word[0])
         depth = np.full((height, width), depth_to_fixed(np.float32(clear_depth)), dtype=np.uint32)
         return cls(color, depth)
 
@@ -67,6 +69,10 @@ def float_to_unorm8(c: np.ndarray) -> np.ndarray:
 
     The spec leaves exact halves open; the float32 product is rounded half to even, as llvmpipe
     does (measured: every (k + 1/2) / 255 goes to the even neighbour)."""
+    from . import kernels
+
+    if kernels.enabled() and isinstance(c, np.ndarray) and c.dtype == np.float32 and c.ndim and c.flags.c_contiguous:
+        return kernels.get().float_to_unorm8(c)
     # a NaN colour (a zero normal's lighting, undefined in GLSL) is written as 0, without a warning
     c = np.nan_to_num(np.asarray(c, dtype=np.float32), nan=0.0)
     return np.rint(np.clip(c, 0.0, 1.0) * np.float32(255.0)).astype(np.uint8)
@@ -82,4 +88,8 @@ def depth_to_fixed(z: np.ndarray) -> np.ndarray:
 
 def fixed_to_depth(d: np.ndarray) -> np.ndarray:
     """The depth buffer's fixed point read back as float32 window z (what glReadPixels returns)."""
+    from . import kernels
+
+    if kernels.enabled() and isinstance(d, np.ndarray) and d.dtype == np.uint32 and d.flags.c_contiguous:
+        return kernels.get().fixed_to_depth(d, DEPTH_MAX)
     return (d.astype(np.float64) / DEPTH_MAX).astype(np.float32)

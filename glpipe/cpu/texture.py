@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..textures import Texture
+from . import kernels
 
 F32 = np.float32
 # the weight between two mipmap levels keeps this many fractional bits of lambda, truncated: the
@@ -47,6 +48,9 @@ class Sampler:
     texture: Texture
     filter: str = "mipmap"
     wrap: str = "repeat"
+
+
+WRAP_CODES = {"repeat": 0, "clamp": 1, "mirror": 2}  # the compiled kernel's codes for the wrap modes
 
 
 def wrap_index(i: np.ndarray, size, mode: str, power_of_two: bool = False) -> np.ndarray:
@@ -71,6 +75,8 @@ class LevelTable:
     width, height : (L,) int64        the levels' sizes
     width_f, height_f : (L,) float32  the same sizes as float32, which scale s and t
     power_of_two : bool               every size is a power of two
+    texels8 : (sum w_k h_k, 4) uint8  the same texels in their 8 bits (for the compiled kernels:
+                                      a quarter of the memory to gather from)
     """
 
     texels: np.ndarray
@@ -80,6 +86,7 @@ class LevelTable:
     width_f: np.ndarray
     height_f: np.ndarray
     power_of_two: bool
+    texels8: np.ndarray
 
 
 _TABLES: "weakref.WeakKeyDictionary[Texture, LevelTable]" = weakref.WeakKeyDictionary()
@@ -92,9 +99,10 @@ def level_table(texture: Texture) -> LevelTable:
         sizes = np.array([level.shape[:2] for level in texture.levels], dtype=np.int64)
         height, width = sizes[:, 0], sizes[:, 1]
         offset = np.concatenate([[0], np.cumsum(width * height)[:-1]])
-        table = LevelTable(np.concatenate([level.reshape(-1, 4) for level in texture.levels]).astype(np.int32), offset, width, height,
+        texels8 = np.ascontiguousarray(np.concatenate([level.reshape(-1, 4) for level in texture.levels]), dtype=np.uint8)
+        table = LevelTable(texels8.astype(np.int32), offset, width, height,
                            width.astype(F32), height.astype(F32),
-                           bool(np.all((width & (width - 1)) == 0) and np.all((height & (height - 1)) == 0)))
+                           bool(np.all((width & (width - 1)) == 0) and np.all((height & (height - 1)) == 0)), texels8)
         _TABLES[texture] = table
     return table
 
@@ -136,6 +144,9 @@ def bilinear8(texture: Texture, level: np.ndarray | int, st: np.ndarray, wrap: s
     """
     table = level_table(texture)
     level = np.broadcast_to(np.asarray(level, dtype=np.int64), (len(st),))
+    if kernels.enabled() and st.dtype == F32:
+        return kernels.get().bilinear8(table.texels8, table.offset, table.width, table.height, table.width_f, table.height_f,
+                                       table.power_of_two, level, st, WRAP_CODES[wrap])
     w, h = table.width[level], table.height[level]
     u = st[:, 0] * table.width_f[level] - F32(0.5)
     v = st[:, 1] * table.height_f[level] - F32(0.5)
@@ -155,6 +166,8 @@ def bilinear8(texture: Texture, level: np.ndarray | int, st: np.ndarray, wrap: s
 def to_float(values8: np.ndarray) -> np.ndarray:
     """8-bit filter results as the float32 a sampler returns: v times float32(1/255), the
     reciprocal product llvmpipe uses (it decides exact halves further down the shader)."""
+    if kernels.enabled() and values8.ndim == 2 and values8.dtype == np.int32:
+        return kernels.get().to_float(values8)
     return values8.astype(F32) * F32(1.0 / 255.0)
 
 
@@ -179,6 +192,8 @@ def level_of_detail(texture: Texture, dst_dx: np.ndarray, dst_dy: np.ndarray) ->
     levels of detail from 0 to 6 along two directions, 1 or 2 weights differ by one step).
     """
     w, h = texture.size
+    if kernels.enabled() and dst_dx.dtype == F32 and dst_dy.dtype == F32:
+        return kernels.get().level_of_detail(dst_dx, dst_dy, F32(w), F32(h))
     scale = np.array([w, h], dtype=F32)
     rho2 = np.maximum(np.sum((dst_dx * scale) ** 2, axis=1), np.sum((dst_dy * scale) ** 2, axis=1))
     return (F32(0.5) * fast_log2(rho2)).astype(F32)
@@ -195,6 +210,10 @@ def sample(sampler: Sampler, st: np.ndarray, lod: np.ndarray | None = None) -> n
     # GL_LINEAR_MIPMAP_LINEAR: magnification (lambda <= 0) samples level 0; minification blends
     # the two levels around lambda (spec 8.14.3)
     top = len(texture.levels) - 1
+    if kernels.enabled() and lod.dtype == F32:
+        table = level_table(texture)
+        return to_float(kernels.get().mipmap8(table.texels8, table.offset, table.width, table.height, table.width_f,
+                                              table.height_f, table.power_of_two, st, lod, top, WRAP_CODES[sampler.wrap]))
     # lambda in fixed point with LOD_FRACTION_BITS fractional bits, truncated, clamped to the levels
     # NaN coordinates sample level 0, not a wild index; infinite lambdas the last level
     lod = np.clip(np.nan_to_num(lod.astype(np.float64), nan=0.0), 0.0, top + 1.0)

@@ -39,8 +39,11 @@ def map_chunks(function, n: int, chunk: int | None = None) -> np.ndarray:
     global _pool, _pool_size
     chunk = chunk or CHUNK
     count = threads()
-    if n <= chunk or count == 1:
+    if n <= chunk:
         return function(slice(0, n))
+    rows = [slice(s, min(s + chunk, n)) for s in range(0, n, chunk)]
+    if count == 1:  # one thread still goes chunk by chunk: the temporaries stay in the cache
+        return np.concatenate([function(r) for r in rows])
     if _pool is None or _pool_size != count:
         _pool, _pool_size = ThreadPoolExecutor(count, thread_name_prefix="glpipe-cpu"), count
-    return np.concatenate(list(_pool.map(function, [slice(s, min(s + chunk, n)) for s in range(0, n, chunk)])))
+    return np.concatenate(list(_pool.map(function, rows)))

@@ -102,10 +102,18 @@ class GLContext:
         return int(min(info.get("GL_MAX_RENDERBUFFER_SIZE", 0), *info.get("GL_MAX_VIEWPORT_DIMS", (1 << 30,))))
 
 
+# the libraries' sonames: without them glcontext looks both up with ctypes.util.find_library,
+# which runs `ldconfig -p` twice (two processes, ~10 ms of every start)
+EGL_LIBRARIES = {"libgl": "libGL.so.1", "libegl": "libEGL.so.1"}
+
+
 def _create_egl():
     import moderngl
 
-    return moderngl.create_context(standalone=True, backend="egl", require=REQUIRED_GL)
+    try:
+        return moderngl.create_context(standalone=True, backend="egl", require=REQUIRED_GL, **EGL_LIBRARIES)
+    except Exception:  # other names on this system: let glcontext find them
+        return moderngl.create_context(standalone=True, backend="egl", require=REQUIRED_GL)
 
 
 def _create_osmesa():
