@@ -29,7 +29,6 @@ _EXPORTS = {"Comparison": "compare", "compare": "compare", "ContextError": "erro
 __all__ = sorted(_EXPORTS)
 __version__ = "0.1.0"
 
-
 def __getattr__(name: str):
     module = _EXPORTS.get(name)
     if module is None:
