@@ -74,6 +74,11 @@ TYPE_NAMES = {
 }
 
 
+# |uv_scale| beyond this: a float32 texture coordinate (24 bits) of a 1000-repeat texture keeps
+# under 2^-14 of a repeat, a 16th of a texel of a 1024-texel texture; the fuzzer's 1e8 made any texel
+MAX_UV_SCALE = 1000.0
+
+
 @dataclass(frozen=True)
 class Key:
     """One scene key.
@@ -252,8 +257,9 @@ ROWS: tuple[Key, ...] = tuple([
         ("texture_filter", "choice", "mipmap", "nearest, linear, or mipmap (trilinear)",
          dict(choices=TEXTURE_FILTERS)),
         ("texture_wrap", "choice", "repeat", "texture coordinates outside [0, 1]", dict(choices=TEXTURE_WRAPS)),
-        ("uv_scale", "vec2", (1.0, 1.0), "texture coordinates multiplied by this; beyond 1 they repeat, wrap or clamp",
-         dict(uniform="u_uv_scale", scalar_ok=True)),
+        ("uv_scale", "vec2", (1.0, 1.0), "texture coordinates multiplied by this; beyond 1 they repeat, wrap or clamp; "
+         "at most 1000 either way (float32 coordinates past that lose a texel's precision)",
+         dict(uniform="u_uv_scale", scalar_ok=True, low=-MAX_UV_SCALE, high=MAX_UV_SCALE)),
         ("specular_map", "texture", None, "an image whose colour scales k_s"),
         ("bump_map", "texture", None, "heights in the red channel: normals perturbed per fragment",
          dict(needs=_PHONG)),

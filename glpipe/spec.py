@@ -69,6 +69,10 @@ class Evidence:
     curve_color: (H * W, 4) int16  the colour an implicit curve drew at the pixel, kept when a later
               shape covers it (-1: no curve there): where a curve sits a pixel over, a test may
               show it beside where the reference does, even under a line it leaves out
+    curve_behind: (H * W, 4) int16  the colour before that curve drew there (-1: none): where the curve
+              may be left out, under a line left out too
+    below_shapes: (H * W, 4) int16  the colour before the first 2D shape drew there (-1: none): where
+              lines cross, each may be left out
     alpha_band: (H * W,) bool    an alpha-tested fragment there may be kept or discarded
     alpha_color, alpha_depth: (H * W, 4) uint8, (H * W,) float64  that fragment's colour and depth, kept
     reshade : pixels (k,), lod(texture, dx, dy) -> (k, 4) uint8: the winning fragment shaded
@@ -89,6 +93,8 @@ class Evidence:
     lookups: np.ndarray = None
     behind: np.ndarray = None
     curve_color: np.ndarray = None
+    curve_behind: np.ndarray = None
+    below_shapes: np.ndarray = None
     depth_error: object = None
     contenders: object = None
     undefined: np.ndarray = None
@@ -109,6 +115,8 @@ class Evidence:
             self.lookups = np.zeros(n, bool)
             self.behind = np.zeros((n, 4), np.uint8)
             self.curve_color = np.full((n, 4), -1, np.int16)
+            self.curve_behind = np.full((n, 4), -1, np.int16)
+            self.below_shapes = np.full((n, 4), -1, np.int16)
             self.undefined = np.zeros(n, bool)
 
 
@@ -335,6 +343,10 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
     near_curve = _neighbourhood(evidence.curve_color.reshape(h, w, 4), ys, xs).astype(np.int64)
     curve_shifted = ((near_curve >= 0).all(axis=2) & (np.abs(near_curve - b[:, None, :]).max(axis=2)
                                                       <= steps[:, None])).any(axis=1)
+    under = evidence.curve_behind[pixels].astype(np.int64)
+    curve_left_out = (under >= 0).all(axis=1) & (np.abs(under - b).max(axis=1) <= steps)
+    below = evidence.below_shapes[pixels].astype(np.int64)
+    curve_left_out |= (below >= 0).all(axis=1) & (np.abs(below - b).max(axis=1) <= steps)  # every shape left out
     line_pixels = np.zeros(len(pixels), bool)
     for segments, color in evidence.lines:
         reach = nearest_segment(pixels, w, [segments], 2.0 + delta, "l1")
@@ -347,7 +359,7 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
         beside |= (xs == 0) | (xs == w - 1) | (ys == 0) | (ys == h - 1)  # its neighbour may be off the image
         behind = np.abs(evidence.behind[pixels].astype(np.int64) - b).max(axis=1)
         fine = (drawn & (reach <= 1.5 + delta)) | (left_out & (beside | (reach >= 0.5 - delta) | (ends <= 0.5 + delta))
-                                                    & ((candidate <= steps) | (behind <= steps) | curve_shifted))
+                                                    & ((candidate <= steps) | (behind <= steps) | curve_shifted | curve_left_out))
         # the test's line pixel where the reference shows another shape: drawn over it, or not
         fine |= mine & b_line & (reach <= 1.5 + delta)
         ok |= fine

@@ -125,10 +125,13 @@ class Witness:
         kind = {"line": LINE, "polyline": LINE, "explicit": LINE, "parametric": LINE, "polygon": POLYGON}
         pixels = np.flatnonzero(mask.reshape(-1))
         e.behind[pixels] = before[pixels]
+        first = pixels[(e.below_shapes[pixels] < 0).any(axis=1)]
+        e.below_shapes[first] = before[first]
         drawn_as = kind.get(item.shape.type, CURVE)
         e.kind[pixels], e.layers[pixels], e.textured[pixels] = drawn_as, 0, False
         if drawn_as == CURVE:
             e.curve_color[pixels] = after[pixels]
+            e.curve_behind[pixels] = before[pixels]
         self.owner[pixels] = -1
         if item.geometry.mode in ("lines", "line_strip"):
             v = item.geometry.attributes["a_pixel"].astype(np.float64)
