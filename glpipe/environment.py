@@ -261,7 +261,8 @@ def face_scenes(scene, index: int) -> list:
     """The six scenes whose renders are the faces of object ``index``'s dynamic cube map.
 
     Seen from the object's centre with 90-degree cameras (``camera_for_face``), without the
-    object itself; mirrors in them reflect the static environment only (no recursion).
+    object itself and without the 2D shapes; mirrors in them reflect the static environment only
+    (no recursion).
     """
     import dataclasses
 
@@ -286,7 +287,10 @@ def face_scenes(scene, index: int) -> list:
                                      fov_y=90.0, projection="perspective", near=min(scene.camera.near, 0.05),
                                      intrinsics=None, pose=None)
         render = dataclasses.replace(scene.render, size=(size, size))
-        scenes.append(dataclasses.replace(scene, render=render, camera=camera, objects=tuple(others), compare=()))
+        # the 2D shapes (and their clip window) are drawn over the picture in its pixels: not part
+        # of the world a mirror reflects
+        scenes.append(dataclasses.replace(scene, render=render, camera=camera, objects=tuple(others), compare=(),
+                                          shapes=(), clip=type(scene.clip)()))
     return scenes
 
 

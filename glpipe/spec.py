@@ -46,6 +46,7 @@ FILTER_STEPS = 2          # filter weight precision of an RGBA8 linear lookup, i
 DEPTH_STEPS = 4           # least significant bits of the 24-bit depth buffer a depth may be off by
 REFERENCE_SUBPIXEL_BITS = 8
 TILE = 8                  # pixels per side of the tiles that edges are binned into
+VARYING_PRECISION = 2.0 ** -17  # relative: a few float32 roundings of an interpolated varying
 CONTENDED_PIXELS = 4096   # failing pixels searched for a tied fragment (beyond: a bug is caught anyway)
 
 
@@ -60,6 +61,8 @@ class Evidence:
     lines   : list of ((k, 2, 2), (4,) uint8)  line segments drawn by GL's line rule, and their colour
     lookups : (H * W,) bool      its colour came from a texture lookup of any kind (2D, 3D, cube)
     behind  : (H * W, 4) uint8   at pixels of 2D shapes: the colour before the shape was drawn
+    nudged  : pixels (k,), amount -> ((k, 4), (k, 4)) int64: the colour range of the winning fragment
+              shaded with its smooth varyings moved by their interpolation precision either way
     undefined: (H * W,) bool     the fragment shader's result there is not a number (normalize of a
               zero vector, ...): GLSL leaves it undefined, so any colour is permitted
     contenders: pixels, depth, reach, colour, test depth, slack -> (k,) bool: a fragment of any
@@ -98,6 +101,7 @@ class Evidence:
     depth_error: object = None
     contenders: object = None
     undefined: np.ndarray = None
+    nudged: object = None
     alpha_band: np.ndarray = None
     alpha_color: np.ndarray = None
     alpha_depth: np.ndarray = None
@@ -442,6 +446,15 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
 
     # a shader result that is not a number is undefined (GLSL 4.60, 4.7.1): any colour, same depth
     ok |= inside & depth_ok & evidence.undefined[pixels]
+
+    # varyings interpolated in float32 (14.6.3): a shader with a step in them (a solid checker at
+    # a cell boundary) may take either side where the value lies within the precision of one
+    nudge_me = ~ok & (kind == MESH) & (evidence.layers[pixels] == 0) & (cov_a == cov_b)
+    if nudge_me.any() and evidence.nudged is not None:
+        which = np.flatnonzero(nudge_me)[:CONTENDED_PIXELS]
+        low, high = evidence.nudged(pixels[which], VARYING_PRECISION)
+        widen = slack[which, None]
+        ok[which[((b[which] >= low - widen) & (b[which] <= high + widen)).all(axis=1)]] = True
 
     # equal depths: where another primitive's fragment lies within the depth bound of the one the
     # reference kept (coplanar faces, the same triangle wound both ways), rounding decides which

@@ -269,3 +269,78 @@ color = [0.567, 0.074, 0.098, 1.0]
         if d.shape is not None and d.shape.type == "parametric" else d)
     bug = spec_result(gpu, the_plan, no_line)
     assert not bug.passed and bug.spec.failing["line"] > 0
+
+
+FOUND = ROOT / "tests" / "fuzz_found"
+
+
+def _without(evidence, name):
+    """The evidence with one of its latitudes taken away."""
+    old = getattr(evidence, name)
+    setattr(evidence, name, None if callable(old) else (np.zeros_like(old) if old.dtype == bool else np.full_like(old, -1)))
+
+
+@pytest.mark.parametrize("name,hooks", [("undefined", ["undefined"]), ("curve_behind", ["curve_behind", "below_shapes"])])
+def test_scenes_the_fuzzer_found_pass_by_their_latitude_and_fail_without_it(gpu, name, hooks):
+    """Each scene failed spec mode on llvmpipe until its latitude was added: a bump map over
+    zero-area texture coordinates normalizes a zero vector (undefined, any colour); a curve left
+    out under a line left out shows what lay behind both."""
+    from glpipe.validate import spec_reference, subpixel_bits
+
+    scene = glpipe.load_scene(FOUND / f"{name}.toml")
+    tested = gpu.render(scene)
+    reference, spec = spec_reference(scene, tested, subpixel_bits())
+    assert compare(reference, tested, spec=spec).passed
+    for hook in hooks:
+        _without(spec[0], hook)
+    assert not compare(reference, tested, spec=spec).passed
+
+
+def test_a_step_in_a_varying_may_go_either_way_within_its_precision(gpu):
+    """A solid checker whose cell boundary runs through a face (found by the fuzzer in a dynamic
+    cube map's face): the GPU streaks where the varying is within rounding of the step; a checker
+    of twice the scale still fails."""
+    from glpipe.spec import verdict
+    from glpipe.validate import subpixel_bits
+
+    the_plan = planning.plan(glpipe.load_scene(FOUND / "nudged.toml")).target_plan("objects[0].face1")
+    tested = gpu.execute(the_plan)
+    evidence = Evidence(tuple(the_plan.size))
+    reference = execute(the_plan, evidence)
+    assert verdict(reference, tested, evidence, subpixel_bits()).passed
+    evidence.nudged = None
+    assert not verdict(reference, tested, evidence, subpixel_bits()).passed
+    doubled = mutated(the_plan, lambda d: dataclasses.replace(d, uniforms={
+        **d.uniforms, "u_solid_scale": np.float32(2.0 * d.uniforms["u_solid_scale"])}) if "u_solid_scale" in d.uniforms else d)
+    bug = spec_result(gpu, the_plan, doubled)
+    assert not bug.passed and bug.spec.failing["color"] > 0
+
+
+@pytest.mark.parametrize("second_faces,accepted", [([[0, 2, 1]], True), ([[0, 1, 2]], False)])
+def test_a_tie_between_two_primitives_may_go_either_way(gpu, second_faces, accepted):
+    """Two coplanar triangles, red then green: which wins GL_LESS depends on rounding when the
+    second lists its vertices in another order (a GPU whose second draw wins is accepted), not
+    when it repeats the first's order (invariance: equal depths, the first wins)."""
+    from conftest import scene_from
+
+    scene = scene_from(f"""
+[render]
+size = [40, 32]
+cull = "none"
+[camera]
+eye = [0.3, 0.4, 3.0]
+[[objects]]
+mesh = "triangles"
+params = {{ positions = [[-1.0, -0.8, 0.0], [1.0, -0.6, 0.2], [0.1, 0.9, -0.3]], faces = [[0, 1, 2]] }}
+material = {{ diffuse = [0.9, 0.1, 0.1], specular = [0.0, 0.0, 0.0] }}
+[[objects]]
+mesh = "triangles"
+params = {{ positions = [[-1.0, -0.8, 0.0], [1.0, -0.6, 0.2], [0.1, 0.9, -0.3]], faces = {second_faces} }}
+material = {{ diffuse = [0.1, 0.9, 0.1], specular = [0.0, 0.0, 0.0] }}
+""")
+    the_plan = planning.plan(scene)
+    green_wins = mutated(the_plan, lambda d: with_state(d, depth=dataclasses.replace(d.state.depth, func="lequal"))
+                         if d.label == "objects[1]" else d)
+    result = spec_result(gpu, the_plan, green_wins)
+    assert result.max_abs > 100  # the green triangle shows on the GPU
+    assert result.passed == accepted, result.failures

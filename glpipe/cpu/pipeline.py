@@ -135,19 +135,23 @@ def fused_visibility(vis: VisibilityBuffer, state, tris: raster.Triangles, depth
     return True
 
 
-def shade(rec: DrawRecord, tri: np.ndarray, x: np.ndarray, y: np.ndarray, lod=None) -> np.ndarray:
+def shade(rec: DrawRecord, tri: np.ndarray, x: np.ndarray, y: np.ndarray, lod=None, nudge=0.0) -> np.ndarray:
     """The fragment shader (spec 15) at pixels (x, y) of triangles ``tri``: (k, 4) float32 RGBA.
-    ``lod``: another level of detail (see programs.mesh_fragment_shader).
+    ``lod``: another level of detail (see programs.mesh_fragment_shader); ``nudge``: every
+    smooth varying v moved to v + nudge * (|v| + 1) (spec mode: its interpolation precision).
 
     Fragments are independent, so they are shaded in chunks on all cores (workers.py)."""
-    return workers.map_chunks(lambda rows: shade_fragments(rec, tri[rows], x[rows], y[rows], lod), len(tri))
+    return workers.map_chunks(lambda rows: shade_fragments(rec, tri[rows], x[rows], y[rows], lod, nudge=nudge),
+                              len(tri))
 
 
 def shade_fragments(rec: DrawRecord, tri: np.ndarray, x: np.ndarray, y: np.ndarray, lod=None,
-                    program=mesh_fragment_shader) -> np.ndarray:
+                    program=mesh_fragment_shader, nudge=0.0) -> np.ndarray:
     """One thread's share of :func:`shade`; ``program``: the fragment stage's twin that runs
     (``programs.mesh_alpha``: only the alpha its alpha test compares)."""
     values = rec.smooth.at(tri, x, y)
+    if nudge:
+        values = (values + np.float32(nudge) * (np.abs(values) + np.float32(1))).astype(np.float32)
     smooth = {name: values[:, s] for name, s in rec.layout.items()}
     flat = {name: np.take(a, tri, axis=0) for name, a in rec.flat.items()}
     derivatives = None

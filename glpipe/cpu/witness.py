@@ -37,6 +37,7 @@ class Witness:
         evidence.surfaces = self.surfaces
         evidence.depth_error = self.depth_error
         evidence.contenders = self.contenders
+        evidence.nudged = self.nudged
         self._vertex_errors: dict = {}  # record index -> (n,) transform_depth_error of its vertices
 
     def drew(self, record) -> None:
@@ -209,6 +210,22 @@ class Witness:
             mine = owner == k
             out[mine] = self._vertex_errors[k][record.vertices[self.owner_tri[pixels[mine]]]].max(axis=1)
         return out
+
+    def nudged(self, pixels: np.ndarray, amount: float) -> tuple[np.ndarray, np.ndarray]:
+        """((k, 4), (k, 4)) int64: the least and greatest colour of the winning fragments of
+        ``pixels`` shaded with their smooth varyings nudged by -amount and +amount (relative)."""
+        low = np.full((len(pixels), 4), 256, np.int64)
+        high = np.full((len(pixels), 4), -1, np.int64)
+        width = self.evidence.size[0]
+        owner = self.owner[pixels]
+        for k in np.unique(owner[owner >= 0]):
+            mine = np.flatnonzero(owner == k)
+            p = pixels[mine]
+            for step in (-amount, amount):
+                c = float_to_unorm8(self.shade(self.records[k], self.owner_tri[p], p % width, p // width,
+                                               nudge=step)).astype(np.int64)
+                low[mine], high[mine] = np.minimum(low[mine], c), np.maximum(high[mine], c)
+        return low, high
 
     def reshade(self, pixels: np.ndarray, lod) -> np.ndarray:
         """(k, 4) uint8: the winning fragments of ``pixels`` shaded again with ``lod``."""
