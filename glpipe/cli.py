@@ -60,7 +60,7 @@ def _parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("render", help="render a scene to PNG")
     r.add_argument("scene", help="scene TOML file (or the name of a shipped scene, e.g. showcase)")
-    r.add_argument("-o", "--output", required=True, help="image to write: .png, .jpg, .webp, .gif, .bmp or .tif")
+    r.add_argument("-o", "--output", required=True, help="image to write: .png, .jpg, .webp, .gif, .bmp or .tif; - for PNG on stdout")
     r.add_argument("--backend", choices=("gpu", "cpu"), default="gpu")
     r.add_argument("--size", type=_size, help="WxH, overrides the scene's render.size")
     r.add_argument("--depth-out", help="also write the depth buffer: .npy (H, W) float32, .png 16-bit, .tif float32")
@@ -206,18 +206,30 @@ def _render(args) -> int:
 
     from .frame import check_suffixes
 
-    check_suffixes(args.output, args.depth_out, args.ids_out, args.depth_kind)
+    to_stdout = args.output == "-"  # PNG bytes on stdout, for a pipe
+    output = None if to_stdout else args.output
+    check_suffixes(output, args.depth_out, args.ids_out, args.depth_kind)
     from .scene import load_scene
 
     scene = load_scene(args.scene)  # refuses non-files and files over 16 MiB before reading
     with Outputs() as out, _stages(f"render ({args.backend})", ("rendering", "encoding")) as stage:
-        for target in filter(None, (args.output, args.depth_out, args.ids_out)):
+        for target in filter(None, (output, args.depth_out, args.ids_out)):
             out.folder(Path(target).parent)
-        out.check(args.output, args.depth_out, args.ids_out)  # refused before the render, not after it
+        out.check(output, args.depth_out, args.ids_out)  # refused before the render, not after it
         frame = render(scene, backend=args.backend, size=args.size, gl=args.gl, ids=args.ids_out is not None)
         stage()
-        frame.save(args.output, args.depth_out, out, args.ids_out, args.depth_kind)
+        if to_stdout:
+            from .frame import encode_image
+
+            png = encode_image(frame.color, ".png")
+            if args.depth_out or args.ids_out:
+                frame.save(None, args.depth_out, out, args.ids_out, args.depth_kind)
+        else:
+            frame.save(output, args.depth_out, out, args.ids_out, args.depth_kind)
         stage()
+    if to_stdout:  # after the files are in place: the whole picture, or nothing
+        sys.stdout.buffer.write(png)
+        sys.stdout.buffer.flush()
     return 0
 
 

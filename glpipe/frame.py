@@ -88,7 +88,8 @@ class Frame:
             if self.ids is None:
                 raise GlpipeError(f"{ids_path}: this frame was rendered without object ids (render(..., ids=True))")
             outputs.write_bytes(ids_path, encode_ids(self.ids, Path(ids_path).suffix or ".npy"))
-        outputs.write_bytes(path, encode_image(self.color, Path(path).suffix or ".png"))
+        if path is not None:  # None: the colour goes elsewhere (render -o -), the depth and ids here
+            outputs.write_bytes(path, encode_image(self.color, Path(path).suffix or ".png"))
         if depth_path is not None:
             outputs.write_bytes(depth_path, encode_depth(self.depth_as(depth_kind), Path(depth_path).suffix or ".npy"))
 

@@ -62,3 +62,22 @@ def test_compare_composite_as_jpeg_and_a_frame_in_a_notebook(tmp_path):
 def test_version():
     result = run_cli("--version")
     assert result.returncode == 0 and result.stdout.startswith("glpipe ") and result.stdout.split()[1][0].isdigit()
+
+
+def test_dash_writes_png_to_stdout(tmp_path):
+    """`-o -` puts the PNG on stdout (for a pipe), the same picture a file gets; no file named '-'."""
+    import io
+    import subprocess
+    import sys
+
+    from PIL import Image
+
+    cmd = [sys.executable, "-m", "glpipe", "render", "phong_sphere", "--size", "40x30", "-o", "-",
+           "--depth-out", str(tmp_path / "d.npy")]
+    piped = subprocess.run(cmd, capture_output=True, timeout=120, cwd=tmp_path)
+    assert piped.returncode == 0, piped.stderr
+    assert not (tmp_path / "-").exists() and (tmp_path / "d.npy").exists()
+    picture = np.asarray(Image.open(io.BytesIO(piped.stdout)))
+    assert picture.shape == (30, 40, 4)
+    assert run_cli("render", "phong_sphere", "--size", "40x30", "-o", tmp_path / "f.png").returncode == 0
+    assert np.array_equal(picture, np.asarray(Image.open(tmp_path / "f.png")))
