@@ -99,7 +99,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("shader", help="fragment shader (Shadertoy's mainImage, or a plain shader with main()), a Shadertoy "
                    "project folder (Image.glsl, Buffer A.glsl, Common.glsl, channels.toml) or Shadertoy's JSON export")
     p.add_argument("-o", "--output", required=True,
-                   help="OUT.png; with --frames: OUT_%%04d.png (a sequence), OUT.gif or OUT.png (animated)")
+                   help="OUT.png; with --frames: OUT_%%04d.png (a sequence), OUT.gif or OUT.png (animated), "
+                        "OUT.mp4 or OUT.webm (video: pip install 'glpipe[video]')")
     p.add_argument("--size", type=_size, default=(512, 512), help="WxH (default 512x512)")
     p.add_argument("--time", type=float, default=0.0, help="iTime / u_time of the (first) frame, seconds")
     p.add_argument("--frames", type=int, default=1, help="number of frames")
@@ -789,7 +790,7 @@ def _play_with(pg, args, mouse) -> None:
     from tqdm import tqdm
 
     from .frame import write_png
-    from .playground import parse_uniform, write_animation
+    from .playground import VIDEO_CODECS, parse_uniform, video_encoder, write_animation
 
     for text in args.uniform:
         name, value = parse_uniform(text)
@@ -800,8 +801,10 @@ def _play_with(pg, args, mouse) -> None:
         write_png(out, pg.render(time=args.time, fps=args.fps, mouse=mouse))
         return
     animated = "%" not in out
-    if animated and Path(out).suffix.lower() not in (".gif", ".png", ".apng"):
-        raise GlpipeError(f"-o {out!r}: expected .png, .gif, .apng or a pattern like out_%04d.png")
+    if animated and Path(out).suffix.lower() not in (".gif", ".png", ".apng", ".mp4", ".webm"):
+        raise GlpipeError(f"-o {out!r}: expected .png, .gif, .apng, .mp4, .webm or a pattern like out_%04d.png")
+    if animated and Path(out).suffix.lower() in VIDEO_CODECS:
+        video_encoder(out)  # refused before any frame is rendered
     # an animation is rendered, then encoded: the bar counts both
     bar = tqdm(total=args.frames * (2 if animated else 1), desc="play", unit="frame", disable=None, leave=False,
                file=sys.stderr)

@@ -1067,8 +1067,47 @@ def _palette(images: list):
                                                                      dither=Image.Dither.NONE)
 
 
+# video containers and the codec each is written with (the optional extra glpipe[video]: imageio-ffmpeg)
+VIDEO_CODECS = {".mp4": "libx264", ".webm": "libvpx-vp9"}
+
+
+def video_encoder(path):
+    """The imageio_ffmpeg module, or a GlpipeError naming ``path`` and the extra to install."""
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        raise GlpipeError(f"{path}: video needs imageio-ffmpeg: pip install 'glpipe[video]'") from None
+    return imageio_ffmpeg
+
+
+def write_video(path, images: list, fps: float, tick) -> None:
+    """An H.264 .mp4 or VP9 .webm of (H, W, 4) uint8 frames (alpha dropped), written atomically.
+    Frames of an odd width or height get their last column or row repeated: the players' 4:2:0
+    colour needs even sizes."""
+    import tempfile
+
+    from .outputs import write_bytes
+
+    imageio_ffmpeg = video_encoder(path)
+    height, width = images[0].shape[:2]
+    even = (width + width % 2, height + height % 2)
+    with tempfile.TemporaryDirectory(prefix="glpipe-video-") as folder:
+        staged = Path(folder) / f"video{path.suffix.lower()}"
+        writer = imageio_ffmpeg.write_frames(str(staged), even, fps=fps, codec=VIDEO_CODECS[path.suffix.lower()],
+                                             pix_fmt_in="rgb24", pix_fmt_out="yuv420p", macro_block_size=1,
+                                             quality=8, ffmpeg_log_level="error")
+        writer.send(None)
+        for image in images:
+            rgb = np.pad(image[..., :3], ((0, even[1] - height), (0, even[0] - width), (0, 0)), mode="edge")
+            writer.send(np.ascontiguousarray(rgb))
+            tick()
+        writer.close()
+        write_bytes(path, staged.read_bytes())
+
+
 def write_animation(path, images: list, fps: float, progress=None) -> None:
-    """Animated GIF or APNG (by the suffix) of (H, W, 4) uint8 frames, written atomically.
+    """Animated GIF, APNG or video (.mp4, .webm: :func:`write_video`), by the suffix, of
+    (H, W, 4) uint8 frames, written atomically.
 
     Every frame is written, identical or not (Pillow would merge repeats), with delays that add
     up to the requested timing. A GIF's frames share one global palette (no local tables: smaller
@@ -1080,6 +1119,9 @@ def write_animation(path, images: list, fps: float, progress=None) -> None:
 
     path = Path(path)
     tick = progress or (lambda: None)
+    if path.suffix.lower() in VIDEO_CODECS:
+        write_video(path, images, fps, tick)
+        return
     if path.suffix.lower() != ".gif":
         frames = []
         for im in images:

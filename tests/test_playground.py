@@ -229,3 +229,35 @@ def test_examples_run(tmp_path, script):
         image = Image.open(path)
         assert image.size == (96, 64)
         assert np.asarray(image.convert("RGB")).std() > 3  # a picture, not a blank
+
+
+@pytest.mark.parametrize("suffix", [".mp4", ".webm"])
+def test_play_writes_a_video(tmp_path, suffix):
+    """--frames into .mp4 (H.264) or .webm (VP9): every frame, the shader's colour within the
+    codec's loss, an odd size padded to even."""
+    import imageio_ffmpeg
+
+    shader = tmp_path / "s.frag"
+    shader.write_text("void mainImage(out vec4 c, in vec2 p) { c = vec4(1.0, 0.5, 0.25 * floor(iTime * 4.0), 1.0); }")
+    out = tmp_path / f"clip{suffix}"
+    r = run_cli("play", shader, "-o", out, "--frames", "4", "--fps", "4", "--size", "33x20")
+    assert r.returncode == 0, r.stderr
+    reader = imageio_ffmpeg.read_frames(str(out))
+    meta = next(reader)
+    frames = [np.frombuffer(f, np.uint8).reshape(20, 34, 3) for f in reader]
+    assert meta["size"] == (34, 20) and len(frames) == 4
+    for k, frame in enumerate(frames):
+        expected = np.array([255, 127.5, 255 * min(1.0, 0.25 * k)])
+        assert np.abs(frame.reshape(-1, 3).mean(axis=0) - expected).max() < 12, (k, frame.reshape(-1, 3).mean(axis=0))
+
+
+def test_play_video_without_the_extra_is_a_clear_error(tmp_path, monkeypatch, capsys):
+    from glpipe import cli
+
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # as if not installed
+    shader = tmp_path / "s.frag"
+    shader.write_text("void mainImage(out vec4 c, in vec2 p) { c = vec4(1.0); }")
+    code = cli.main(["play", str(shader), "-o", str(tmp_path / "v.mp4"), "--frames", "2", "--size", "8x8"])
+    err = capsys.readouterr().err
+    assert code == 2 and "pip install 'glpipe[video]'" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "v.mp4").exists()
