@@ -25,4 +25,7 @@ if [ ! -x .venv/bin/python ]; then
   "$PYTHON" -m venv .venv
 fi
 .venv/bin/pip install -q --disable-pip-version-check -e '.[test]'
+# bytecode for the package itself (an editable install compiles none, and PYTHONDONTWRITEBYTECODE
+# keeps Python from saving it): each `glpipe` command would otherwise compile ~60 ms of modules
+.venv/bin/python -m compileall -q glpipe >/dev/null
 touch .venv/.installed
