@@ -16,7 +16,7 @@ from . import bsp
 from .camera import model_matrix
 from .errors import SceneError
 
-MAX_TRIANGLES = 4000  # the tree is built in Python: the painter's mode is for small scenes
+MAX_TRIANGLES = 2048  # the tree is built in Python and splits grow it faster than the input: 3586 triangles took 43 s
 FACE_BITS = 24
 
 # per-vertex attributes carried through the cuts: object-space position, normal, uv, and the

@@ -43,5 +43,5 @@ def test_bsp_mode_limits(tmp_path):
     with pytest.raises(glpipe.SceneError, match="opaque objects") as caught:
         scene_from(text)
     assert "inline.toml:6: objects[0].material.opacity" in str(caught.value)
-    with pytest.raises(glpipe.SceneError, match="at most 4000 triangles"):
-        scene_from('[render]\nhidden_surface = "bsp"\n[[objects]]\nmesh = "icosphere"\nparams = { subdivisions = 5 }\n')
+    with pytest.raises(glpipe.SceneError, match="at most 2048 triangles"):
+        scene_from('[render]\nhidden_surface = "bsp"\n[[objects]]\nmesh = "icosphere"\nparams = { subdivisions = 4 }\n')
