@@ -372,10 +372,8 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
 
     # implicit curves: the curve may sit one pixel over
     curve = (kind == CURVE) | (_neighbourhood(evidence.kind.reshape(h, w), ys, xs) == CURVE).any(axis=1)
-    curve |= (near_curve >= 0).all(axis=2).any(axis=1) & ~line_pixels
     behind_curve = np.abs(evidence.behind[pixels].astype(np.int64) - b).max(axis=1) <= steps
-    ok |= curve & ((candidate <= steps) | ((kind == CURVE) & behind_curve)  # or left out, showing what lies behind
-                   | (curve_shifted & ~line_pixels))
+    ok |= curve & ((candidate <= steps) | ((kind == CURVE) & behind_curve))  # or left out, showing what lies behind
     fail(curve, "curve")
 
     # coverage: within the band of an edge either answer, showing a candidate surface: the
@@ -449,7 +447,7 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
 
     # varyings interpolated in float32 (14.6.3): a shader with a step in them (a solid checker at
     # a cell boundary) may take either side where the value lies within the precision of one
-    nudge_me = ~ok & (kind == MESH) & (evidence.layers[pixels] == 0) & (cov_a == cov_b)
+    nudge_me = ~ok & (kind == MESH) & (evidence.layers[pixels] == 0) & (cov_a == cov_b) & depth_ok
     if nudge_me.any() and evidence.nudged is not None:
         which = np.flatnonzero(nudge_me)[:CONTENDED_PIXELS]
         low, high = evidence.nudged(pixels[which], VARYING_PRECISION)

@@ -242,8 +242,12 @@ def test_a_dynamic_reflection_is_judged_given_the_faces_the_gpu_drew(gpu):
 
 def test_a_curve_a_pixel_over_may_show_under_a_line_left_out(gpu):
     """A circle (an implicit curve, which may sit a pixel over) crossed by a parametric line: the
-    GPU may show the circle where the reference's line covers the circle's other pixel (found by
-    the fuzzer); leaving the line out altogether still fails."""
+    GPU may leave a line pixel out and show the circle there, a pixel from where the reference drew
+    it (found by the fuzzer); leaving the line out altogether still fails.
+
+    The GPU's circle pixel beside one the reference's line covers is not accepted: a rule for it
+    let two planted curve bugs (distance curves a pixel wide, curves from pixel corners) through in
+    the shipped scenes, where lines run along curves."""
     from conftest import scene_from
 
     scene = scene_from("""
@@ -263,7 +267,7 @@ color = [0.567, 0.074, 0.098, 1.0]
 """)
     the_plan = planning.plan(scene)
     result = spec_result(gpu, the_plan)
-    assert result.passed, result.failures
+    assert result.spec.failing["line"] == 0 and result.spec.failing["curve"] + result.spec.failing["color"] <= 1, result.failures
     no_line = mutated(the_plan, lambda d: dataclasses.replace(d, geometry=dataclasses.replace(
         d.geometry, attributes={"a_pixel": d.geometry.attributes["a_pixel"] + np.float32(1000.0)}))
         if d.shape is not None and d.shape.type == "parametric" else d)

@@ -130,7 +130,7 @@ class Witness:
         e.below_shapes[first] = before[first]
         drawn_as = kind.get(item.shape.type, CURVE)
         e.kind[pixels], e.layers[pixels], e.textured[pixels] = drawn_as, 0, False
-        if drawn_as == CURVE:
+        if drawn_as == CURVE and item.shape.type != "partition":  # a thin curve, not a region's fill
             e.curve_color[pixels] = after[pixels]
             e.curve_behind[pixels] = before[pixels]
         self.owner[pixels] = -1
