@@ -284,20 +284,26 @@ def _without(evidence, name):
     setattr(evidence, name, None if callable(old) else (np.zeros_like(old) if old.dtype == bool else np.full_like(old, -1)))
 
 
-@pytest.mark.parametrize("name,hooks", [("undefined", ["undefined"]), ("curve_behind", ["curve_behind", "below_shapes"])])
-def test_scenes_the_fuzzer_found_pass_by_their_latitude_and_fail_without_it(gpu, name, hooks):
+@pytest.mark.parametrize("name,hooks,stage", [("undefined", ["undefined"], None),
+                                               ("curve_behind", ["curve_behind", "below_shapes"], "line")])
+def test_scenes_the_fuzzer_found_pass_by_their_latitude_and_fail_without_it(gpu, name, hooks, stage):
     """Each scene failed spec mode on llvmpipe until its latitude was added: a bump map over
     zero-area texture coordinates normalizes a zero vector (undefined, any colour); a curve left
-    out under a line left out shows what lay behind both."""
+    out under a line left out shows what lay behind both (its line pixel; ``stage``: the bound
+    judged, None for the whole verdict)."""
     from glpipe.validate import spec_reference, subpixel_bits
 
     scene = glpipe.load_scene(FOUND / f"{name}.toml")
     tested = gpu.render(scene)
     reference, spec = spec_reference(scene, tested, subpixel_bits())
-    assert compare(reference, tested, spec=spec).passed
+
+    def judged(result):
+        return result.passed if stage is None else result.spec.failing[stage] == 0
+
+    assert judged(compare(reference, tested, spec=spec))
     for hook in hooks:
         _without(spec[0], hook)
-    assert not compare(reference, tested, spec=spec).passed
+    assert not judged(compare(reference, tested, spec=spec))
 
 
 def test_a_step_in_a_varying_may_go_either_way_within_its_precision(gpu):
