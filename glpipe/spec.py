@@ -63,6 +63,8 @@ class Evidence:
     behind  : (H * W, 4) uint8   at pixels of 2D shapes: the colour before the shape was drawn
     nudged  : pixels (k,), amount -> ((k, 4), (k, 4)) int64: the colour range of the winning fragment
               shaded with its smooth varyings moved by their interpolation precision either way
+    sky_corners: pixels (k,) -> ((k, 4), (k, 4)) int64: the sky's colour range where its lookup's
+              corner texel (three faces meeting) is the implementation's choice (None: no sky)
     undefined: (H * W,) bool     the fragment shader's result there is not a number (normalize of a
               zero vector, ...): GLSL leaves it undefined, so any colour is permitted
     contenders: pixels, depth, reach, colour, test depth, slack -> (k,) bool: a fragment of any
@@ -102,6 +104,7 @@ class Evidence:
     contenders: object = None
     undefined: np.ndarray = None
     nudged: object = None
+    sky_corners: object = None
     alpha_band: np.ndarray = None
     alpha_color: np.ndarray = None
     alpha_depth: np.ndarray = None
@@ -451,6 +454,15 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
     if nudge_me.any() and evidence.nudged is not None:
         which = np.flatnonzero(nudge_me)[:CONTENDED_PIXELS]
         low, high = evidence.nudged(pixels[which], VARYING_PRECISION)
+        widen = slack[which, None]
+        ok[which[((b[which] >= low - widen) & (b[which] <= high + widen)).all(axis=1)]] = True
+
+    # seamless cube maps leave the corner texel, where three faces meet, to the implementation
+    # (8.13): the sky's lookup with it anywhere between the other three taps
+    sky_left = ~ok & (kind == SKY)
+    if sky_left.any() and evidence.sky_corners is not None:
+        which = np.flatnonzero(sky_left)[:CONTENDED_PIXELS]
+        low, high = evidence.sky_corners(pixels[which])
         widen = slack[which, None]
         ok[which[((b[which] >= low - widen) & (b[which] <= high + widen)).all(axis=1)]] = True
 

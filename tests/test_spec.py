@@ -285,12 +285,14 @@ def _without(evidence, name):
 
 
 @pytest.mark.parametrize("name,hooks,stage", [("undefined", ["undefined"], None),
-                                               ("curve_behind", ["curve_behind", "below_shapes"], "line")])
+                                               ("curve_behind", ["curve_behind", "below_shapes"], "line"),
+                                               ("sky_corners", ["sky_corners"], None)])
 def test_scenes_the_fuzzer_found_pass_by_their_latitude_and_fail_without_it(gpu, name, hooks, stage):
     """Each scene failed spec mode on llvmpipe until its latitude was added: a bump map over
     zero-area texture coordinates normalizes a zero vector (undefined, any colour); a curve left
     out under a line left out shows what lay behind both (its line pixel; ``stage``: the bound
-    judged, None for the whole verdict)."""
+    judged, None for the whole verdict); a sky ray at a cube corner takes the implementation's
+    corner texel."""
     from glpipe.validate import spec_reference, subpixel_bits
 
     scene = glpipe.load_scene(FOUND / f"{name}.toml")

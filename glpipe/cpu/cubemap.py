@@ -83,6 +83,30 @@ def sample_cube(cube: CubeMap, r: np.ndarray) -> np.ndarray:
     return (1 - a) * (1 - b) * t00 + a * (1 - b) * t10 + (1 - a) * b * t01 + a * b * t11
 
 
+def sample_cube_corner_range(cube: CubeMap, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((n, 4), (n, 4)) float32: the least and greatest GL_LINEAR lookup when a tap beyond two
+    face edges at once (a cube corner, where three faces meet) may be any value between the other
+    three taps' (the spec leaves the corner texel to the implementation); elsewhere both are
+    :func:`sample_cube`'s."""
+    r = r.astype(F32)
+    face, sc, tc, ma = select_face(r)
+    size = cube.size
+    u = (sc / ma + F32(1)) * F32(0.5) * F32(size) - F32(0.5)
+    v = (tc / ma + F32(1)) * F32(0.5) * F32(size) - F32(0.5)
+    i0, j0 = np.floor(u).astype(np.int64), np.floor(v).astype(np.int64)
+    a, b = (u - i0).astype(F32)[:, None], (v - j0).astype(F32)[:, None]
+    taps = [(i0, j0, (1 - a) * (1 - b)), (i0 + 1, j0, a * (1 - b)), (i0, j0 + 1, (1 - a) * b), (i0 + 1, j0 + 1, a * b)]
+    texels = [_fetch(cube, face, i, j) for i, j, _ in taps]
+    outside = [((i < 0) | (i >= size)) & ((j < 0) | (j >= size)) for i, j, _ in taps]
+    low = high = 0
+    for k, (_, _, weight) in enumerate(taps):
+        others = np.stack([texels[m] for m in range(4) if m != k])
+        lo = np.where(outside[k][:, None], others.min(axis=0), texels[k])
+        hi = np.where(outside[k][:, None], others.max(axis=0), texels[k])
+        low, high = low + weight * lo, high + weight * hi
+    return low, high
+
+
 def sample_volume(volume: Volume, str_: np.ndarray) -> np.ndarray:
     """GLSL texture(sampler3D, (s, t, r)) with GL_LINEAR and GL_CLAMP_TO_EDGE: (n, 4) float32.
 

@@ -283,6 +283,7 @@ def run_pass(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | Non
             sky(item, framebuffer, rendered)
             if witness is not None:
                 witness.evidence.kind[:], witness.evidence.lookups[:] = SKY, True
+                witness.sky_drawn(item, size)
         elif item.shape is not None:
             # a 2D shape: the seed's algorithm stands for the shape program(s) of the item
             before = framebuffer.color.reshape(-1, 4).copy() if witness is not None else None

@@ -248,13 +248,22 @@ def alpha_kept(alpha: np.ndarray, u: MeshUniforms) -> np.ndarray:
 
 def sky_fragment_shader(inverse_view_projection: np.ndarray, size, environment) -> np.ndarray:
     """sky.frag at every pixel centre: (H * W, 4) float32 in GL row order (row 0 at the bottom)."""
+    rgb = sample_cube(environment, sky_rays(inverse_view_projection, size))[:, :3]
+    return np.concatenate([rgb, np.ones((len(rgb), 1), dtype=F32)], axis=1)
+
+
+def sky_rays(inverse_view_projection: np.ndarray, size, pixels=None) -> np.ndarray:
+    """(n, 3) float32: sky.frag's ray through each pixel centre (GL row order), or through the
+    flat GL-order ``pixels`` only."""
     width, height = size
-    y, x = np.mgrid[0:height, 0:width]
+    if pixels is None:
+        y, x = np.mgrid[0:height, 0:width]
+    else:
+        y, x = np.divmod(np.asarray(pixels), width)
     frag_xy = np.stack([x.ravel() + 0.5, y.ravel() + 0.5], axis=1).astype(F32)
     ndc = frag_xy / np.array([width, height], dtype=F32) * F32(2.0) - F32(1.0)
     point = mat_vec(inverse_view_projection, np.concatenate([ndc, np.ones((len(ndc), 2), dtype=F32)], axis=1))
-    rgb = sample_cube(environment, point[:, :3] / point[:, 3:4])[:, :3]
-    return np.concatenate([rgb, np.ones((len(rgb), 1), dtype=F32)], axis=1)
+    return point[:, :3] / point[:, 3:4]
 
 
 def _lod(sampler: Sampler, uv_derivatives, choice=None):

@@ -38,6 +38,7 @@ class Witness:
         evidence.depth_error = self.depth_error
         evidence.contenders = self.contenders
         evidence.nudged = self.nudged
+        evidence.sky_corners = None  # set when a sky is drawn
         self._vertex_errors: dict = {}  # record index -> (n,) transform_depth_error of its vertices
 
     def drew(self, record) -> None:
@@ -210,6 +211,22 @@ class Witness:
             mine = owner == k
             out[mine] = self._vertex_errors[k][record.vertices[self.owner_tri[pixels[mine]]]].max(axis=1)
         return out
+
+    def sky_drawn(self, item, size) -> None:
+        """The sky item drew every pixel: its lookups at cube corners may take any corner texel."""
+        from .cubemap import sample_cube_corner_range
+        from .programs import sky_rays
+
+        environment = next(b.source for b in item.textures if b.unit == int(item.uniforms["u_environment"]))
+
+        def corners(pixels):
+            low, high = sample_cube_corner_range(environment, sky_rays(item.uniforms["u_inverse_view_projection"],
+                                                                        size, pixels))
+            opaque = np.ones((len(pixels), 1), np.float32)
+            return (float_to_unorm8(np.concatenate([low[:, :3], opaque], axis=1)).astype(np.int64),
+                    float_to_unorm8(np.concatenate([high[:, :3], opaque], axis=1)).astype(np.int64))
+
+        self.evidence.sky_corners = corners
 
     def nudged(self, pixels: np.ndarray, amount: float) -> tuple[np.ndarray, np.ndarray]:
         """((k, 4), (k, 4)) int64: the least and greatest colour of the winning fragments of
