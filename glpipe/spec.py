@@ -78,6 +78,9 @@ class Evidence:
               may be left out, under a line left out too
     below_shapes: (H * W, 4) int16  the colour before the first 2D shape drew there (-1: none): where
               lines cross, each may be left out
+    clipped_curve: (H * W, 4) int16  an implicit curve's colour at its pixels the [clip] window cut
+              away (-1: none): the curve a pixel over may show just inside the window
+    in_window: (H * W,) bool or None  the pixels inside that window
     alpha_band: (H * W,) bool    an alpha-tested fragment there may be kept or discarded
     alpha_color, alpha_depth: (H * W, 4) uint8, (H * W,) float64  that fragment's colour and depth, kept
     reshade : pixels (k,), lod(texture, dx, dy) -> (k, 4) uint8: the winning fragment shaded
@@ -100,6 +103,8 @@ class Evidence:
     curve_color: np.ndarray = None
     curve_behind: np.ndarray = None
     below_shapes: np.ndarray = None
+    clipped_curve: np.ndarray = None
+    in_window: np.ndarray = None
     depth_error: object = None
     contenders: object = None
     undefined: np.ndarray = None
@@ -124,6 +129,7 @@ class Evidence:
             self.curve_color = np.full((n, 4), -1, np.int16)
             self.curve_behind = np.full((n, 4), -1, np.int16)
             self.below_shapes = np.full((n, 4), -1, np.int16)
+            self.clipped_curve = np.full((n, 4), -1, np.int16)
             self.undefined = np.zeros(n, bool)
 
 
@@ -377,6 +383,11 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
     curve = (kind == CURVE) | (_neighbourhood(evidence.kind.reshape(h, w), ys, xs) == CURVE).any(axis=1)
     behind_curve = np.abs(evidence.behind[pixels].astype(np.int64) - b).max(axis=1) <= steps
     ok |= curve & ((candidate <= steps) | ((kind == CURVE) & behind_curve))  # or left out, showing what lies behind
+    # the curve a pixel over, just inside the window, beside a pixel of it the window cut away
+    cut = _neighbourhood(evidence.clipped_curve.reshape(h, w, 4), ys, xs).astype(np.int64)
+    inside_cut = np.zeros(len(pixels), bool) if evidence.in_window is None else evidence.in_window[pixels]
+    ok |= inside_cut & ~line_pixels & ((cut >= 0).all(axis=2) & (np.abs(cut - b[:, None, :]).max(axis=2)
+                                                                 <= steps[:, None])).any(axis=1)
     fail(curve, "curve")
 
     # coverage: within the band of an edge either answer, showing a candidate surface: the

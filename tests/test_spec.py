@@ -286,13 +286,15 @@ def _without(evidence, name):
 
 @pytest.mark.parametrize("name,hooks,stage", [("undefined", ["undefined"], None),
                                                ("curve_behind", ["curve_behind", "below_shapes"], "line"),
-                                               ("sky_corners", ["sky_corners"], None)])
+                                               ("sky_corners", ["sky_corners"], None),
+                                               ("clipped_curve", ["clipped_curve"], None)])
 def test_scenes_the_fuzzer_found_pass_by_their_latitude_and_fail_without_it(gpu, name, hooks, stage):
     """Each scene failed spec mode on llvmpipe until its latitude was added: a bump map over
     zero-area texture coordinates normalizes a zero vector (undefined, any colour); a curve left
     out under a line left out shows what lay behind both (its line pixel; ``stage``: the bound
     judged, None for the whole verdict); a sky ray at a cube corner takes the implementation's
-    corner texel."""
+    corner texel; a circle a pixel over shows just inside the [clip] window, beside a pixel of the
+    reference's circle that the window cut away."""
     from glpipe.validate import spec_reference, subpixel_bits
 
     scene = glpipe.load_scene(FOUND / f"{name}.toml")

@@ -134,6 +134,14 @@ class Witness:
         if drawn_as == CURVE and item.shape.type != "partition":  # a thin curve, not a region's fill
             e.curve_color[pixels] = after[pixels]
             e.curve_behind[pixels] = before[pixels]
+            if item.clip is not None and item.clip.window is not None:
+                # the curve's pixels the window cut away: a pixel over, the test's curve is inside
+                from .shapes import shape_mask, window_mask
+
+                size = e.size
+                cut = np.flatnonzero((shape_mask(item.shape, size) & ~window_mask(item.clip.window, size)).reshape(-1))
+                e.clipped_curve[cut] = float_to_unorm8(np.asarray(item.shape.color, np.float32))
+                e.in_window = window_mask(item.clip.window, size).reshape(-1)
         self.owner[pixels] = -1
         if item.geometry.mode in ("lines", "line_strip"):
             v = item.geometry.attributes["a_pixel"].astype(np.float64)
