@@ -291,6 +291,25 @@ def _neighbourhood(image: np.ndarray, ys: np.ndarray, xs: np.ndarray) -> np.ndar
     return np.stack(out, axis=1)
 
 
+def _between(colour: np.ndarray, low: np.ndarray, high: np.ndarray, slack: np.ndarray) -> np.ndarray:
+    """(k,) bool: every channel of (k, 4) ``colour`` within [low - slack, high + slack]."""
+    widen = slack[:, None]
+    return ((colour >= low - widen) & (colour <= high + widen)).all(axis=1)
+
+
+def _shows(layer: np.ndarray, colour: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """(k,) bool: (k, 4) ``colour`` within ``steps`` of the (k, 4) ``layer`` colour (-1: none)."""
+    layer = layer.astype(np.int64)
+    return (layer >= 0).all(axis=1) & (np.abs(layer - colour).max(axis=1) <= steps)
+
+
+def _shows_beside(layer: np.ndarray, h: int, w: int, ys, xs, colour: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """(k,) bool: ``colour`` within ``steps`` of the (H * W, 4) ``layer`` at a pixel of the 3x3
+    neighbourhood (-1: none there)."""
+    near = _neighbourhood(layer.reshape(h, w, 4), ys, xs).astype(np.int64)
+    return ((near >= 0).all(axis=2) & (np.abs(near - colour[:, None, :]).max(axis=2) <= steps[:, None])).any(axis=1)
+
+
 def _slope(image: np.ndarray, ys: np.ndarray, xs: np.ndarray) -> np.ndarray:
     """(k, c) |d/dx| + |d/dy| of an image at pixels, one-sided (the smaller difference to either
     neighbour), so a step next to a pixel does not count as its slope."""
@@ -349,17 +368,14 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
     def fail(where, name):
         blame[name] = blame.get(name, np.zeros(len(pixels), bool)) | where
 
+    # what a left-out line pixel may show besides the reference's colours: the implicit curve a
+    # pixel over (its colour drawn within a pixel of here, even if a later shape covers it), what
+    # lay behind that curve, or what lay below every shape (where lines cross, each left out)
+    curve_shifted = _shows_beside(evidence.curve_color, h, w, ys, xs, b, steps)
+    under_shapes = _shows(evidence.curve_behind[pixels], b, steps) | _shows(evidence.below_shapes[pixels], b, steps)
     # 2D lines (see above): a drawn pixel within one unit of a diamond the segment passes through,
     # a left-out one with a line pixel of the test beside it (or not one the rule makes), showing
     # what the reference had there before the line or around it
-    # a curve's colour drawn within a pixel of here (even if a later shape covers it there)
-    near_curve = _neighbourhood(evidence.curve_color.reshape(h, w, 4), ys, xs).astype(np.int64)
-    curve_shifted = ((near_curve >= 0).all(axis=2) & (np.abs(near_curve - b[:, None, :]).max(axis=2)
-                                                      <= steps[:, None])).any(axis=1)
-    under = evidence.curve_behind[pixels].astype(np.int64)
-    curve_left_out = (under >= 0).all(axis=1) & (np.abs(under - b).max(axis=1) <= steps)
-    below = evidence.below_shapes[pixels].astype(np.int64)
-    curve_left_out |= (below >= 0).all(axis=1) & (np.abs(below - b).max(axis=1) <= steps)  # every shape left out
     line_pixels = np.zeros(len(pixels), bool)
     for segments, color in evidence.lines:
         reach = nearest_segment(pixels, w, [segments], 2.0 + delta, "l1")
@@ -372,7 +388,7 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
         beside |= (xs == 0) | (xs == w - 1) | (ys == 0) | (ys == h - 1)  # its neighbour may be off the image
         behind = np.abs(evidence.behind[pixels].astype(np.int64) - b).max(axis=1)
         fine = (drawn & (reach <= 1.5 + delta)) | (left_out & (beside | (reach >= 0.5 - delta) | (ends <= 0.5 + delta))
-                                                    & ((candidate <= steps) | (behind <= steps) | curve_shifted | curve_left_out))
+                                                    & ((candidate <= steps) | (behind <= steps) | curve_shifted | under_shapes))
         # the test's line pixel where the reference shows another shape: drawn over it, or not
         fine |= mine & b_line & (reach <= 1.5 + delta)
         ok |= fine
@@ -384,10 +400,8 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
     behind_curve = np.abs(evidence.behind[pixels].astype(np.int64) - b).max(axis=1) <= steps
     ok |= curve & ((candidate <= steps) | ((kind == CURVE) & behind_curve))  # or left out, showing what lies behind
     # the curve a pixel over, just inside the window, beside a pixel of it the window cut away
-    cut = _neighbourhood(evidence.clipped_curve.reshape(h, w, 4), ys, xs).astype(np.int64)
-    inside_cut = np.zeros(len(pixels), bool) if evidence.in_window is None else evidence.in_window[pixels]
-    ok |= inside_cut & ~line_pixels & ((cut >= 0).all(axis=2) & (np.abs(cut - b[:, None, :]).max(axis=2)
-                                                                 <= steps[:, None])).any(axis=1)
+    if evidence.in_window is not None:
+        ok |= evidence.in_window[pixels] & ~line_pixels & _shows_beside(evidence.clipped_curve, h, w, ys, xs, b, steps)
     fail(curve, "curve")
 
     # coverage: within the band of an edge either answer, showing a candidate surface: the
@@ -447,9 +461,7 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
     textured = inside & ~color_ok & evidence.textured[pixels] & (kind == MESH) & (evidence.layers[pixels] == 0)
     if textured.any() and evidence.reshade is not None:
         which = np.flatnonzero(textured)
-        lo, hi = texture_envelope(evidence, pixels[which])
-        widen = slack[which, None]
-        color_ok[which] = ((b[which] >= lo - widen) & (b[which] <= hi + widen)).all(axis=1)
+        color_ok[which] = _between(b[which], *texture_envelope(evidence, pixels[which]), slack[which])
         ok[which] = color_ok[which]
         fail(textured, "texture")
     ok |= inside & color_ok
@@ -464,18 +476,14 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
     nudge_me = ~ok & (kind == MESH) & (evidence.layers[pixels] == 0) & (cov_a == cov_b) & depth_ok
     if nudge_me.any() and evidence.nudged is not None:
         which = np.flatnonzero(nudge_me)[:CONTENDED_PIXELS]
-        low, high = evidence.nudged(pixels[which], VARYING_PRECISION)
-        widen = slack[which, None]
-        ok[which[((b[which] >= low - widen) & (b[which] <= high + widen)).all(axis=1)]] = True
+        ok[which[_between(b[which], *evidence.nudged(pixels[which], VARYING_PRECISION), slack[which])]] = True
 
     # seamless cube maps leave the corner texel, where three faces meet, to the implementation
     # (8.13): the sky's lookup with it anywhere between the other three taps
     sky_left = ~ok & (kind == SKY)
     if sky_left.any() and evidence.sky_corners is not None:
         which = np.flatnonzero(sky_left)[:CONTENDED_PIXELS]
-        low, high = evidence.sky_corners(pixels[which])
-        widen = slack[which, None]
-        ok[which[((b[which] >= low - widen) & (b[which] <= high + widen)).all(axis=1)]] = True
+        ok[which[_between(b[which], *evidence.sky_corners(pixels[which]), slack[which])]] = True
 
     # equal depths: where another primitive's fragment lies within the depth bound of the one the
     # reference kept (coplanar faces, the same triangle wound both ways), rounding decides which

@@ -283,7 +283,7 @@ def run_pass(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | Non
             sky(item, framebuffer, rendered)
             if witness is not None:
                 witness.evidence.kind[:], witness.evidence.lookups[:] = SKY, True
-                witness.sky_drawn(item, size)
+                witness.sky_drawn(item.uniforms["u_inverse_view_projection"], size, _environment_of(item))
         elif item.shape is not None:
             # a 2D shape: the seed's algorithm stands for the shape program(s) of the item
             before = framebuffer.color.reshape(-1, 4).copy() if witness is not None else None
@@ -378,6 +378,10 @@ def peel(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | None = 
 def sky(item, framebuffer: Framebuffer, rendered: dict) -> None:
     """sky.frag over the full-screen triangle: every pixel, no depth test, no depth write."""
     size = (framebuffer.color.shape[1], framebuffer.color.shape[0])
-    environment = next(b.source for b in item.textures if b.unit == int(item.uniforms["u_environment"]))
     framebuffer.color.reshape(-1, 4)[:] = float_to_unorm8(
-        sky_fragment_shader(item.uniforms["u_inverse_view_projection"], size, environment))
+        sky_fragment_shader(item.uniforms["u_inverse_view_projection"], size, _environment_of(item)))
+
+
+def _environment_of(item):
+    """The cube map bound to the sky item's u_environment unit."""
+    return next(b.source for b in item.textures if b.unit == int(item.uniforms["u_environment"]))

@@ -138,10 +138,10 @@ class Witness:
                 # the curve's pixels the window cut away: a pixel over, the test's curve is inside
                 from .shapes import shape_mask, window_mask
 
-                size = e.size
-                cut = np.flatnonzero((shape_mask(item.shape, size) & ~window_mask(item.clip.window, size)).reshape(-1))
+                inside = window_mask(item.clip.window, e.size)
+                cut = np.flatnonzero((shape_mask(item.shape, e.size) & ~inside).reshape(-1))
                 e.clipped_curve[cut] = float_to_unorm8(np.asarray(item.shape.color, np.float32))
-                e.in_window = window_mask(item.clip.window, size).reshape(-1)
+                e.in_window = inside.reshape(-1)
         self.owner[pixels] = -1
         if item.geometry.mode in ("lines", "line_strip"):
             v = item.geometry.attributes["a_pixel"].astype(np.float64)
@@ -196,7 +196,7 @@ class Witness:
                 owner = self.owner[pixels[r]]
                 for j in np.flatnonzero(owner >= 0):
                     mine = self.records[owner[j]].triangles.window[self.owner_tri[pixels[r[j]]]].astype(np.float64)
-                    again[j] = any(np.array_equal(v[j], np.roll(mine, k, axis=0)) for k in range(3))
+                    again[j] = any(np.array_equal(v[j], np.roll(mine, turn, axis=0)) for turn in range(3))
                 r, t = r[~again], t[~again]
                 if not len(r):
                     continue
@@ -220,16 +220,13 @@ class Witness:
             out[mine] = self._vertex_errors[k][record.vertices[self.owner_tri[pixels[mine]]]].max(axis=1)
         return out
 
-    def sky_drawn(self, item, size) -> None:
-        """The sky item drew every pixel: its lookups at cube corners may take any corner texel."""
+    def sky_drawn(self, inverse_view_projection, size, environment) -> None:
+        """The sky drew every pixel: its lookups at cube corners may take any corner texel."""
         from .cubemap import sample_cube_corner_range
         from .programs import sky_rays
 
-        environment = next(b.source for b in item.textures if b.unit == int(item.uniforms["u_environment"]))
-
         def corners(pixels):
-            low, high = sample_cube_corner_range(environment, sky_rays(item.uniforms["u_inverse_view_projection"],
-                                                                        size, pixels))
+            low, high = sample_cube_corner_range(environment, sky_rays(inverse_view_projection, size, pixels))
             opaque = np.ones((len(pixels), 1), np.float32)
             return (float_to_unorm8(np.concatenate([low[:, :3], opaque], axis=1)).astype(np.int64),
                     float_to_unorm8(np.concatenate([high[:, :3], opaque], axis=1)).astype(np.int64))
