@@ -42,9 +42,11 @@ class Node:
     back: "Node | None" = None
 
 
-def split(polygon: Polygon, normal: np.ndarray, offset: float):
-    """(front part or None, back part or None) of a polygon cut by a plane."""
-    d = polygon.vertices @ normal - offset
+def split(polygon: Polygon, normal: np.ndarray, offset: float, d: np.ndarray | None = None):
+    """(front part or None, back part or None) of a polygon cut by a plane; ``d``, the vertices'
+    signed distances to it when the caller has them."""
+    if d is None:
+        d = polygon.vertices @ normal - offset
     if (d >= -EPSILON).all():
         return polygon, None
     if (d <= EPSILON).all():
@@ -87,16 +89,28 @@ def build(polygons: list) -> Node | None:
         normal, offset = items[0].plane
         node = Node(normal, offset, [items[0]])
         front, back = [], []
-        for p in items[1:]:
-            d = p.vertices @ normal - offset
-            if (np.abs(d) <= EPSILON).all():
-                node.polygons.append(p)  # coplanar: kept at the node
-                continue
-            f, b = split(p, normal, offset)
-            if f is not None:
-                front.append(f)
-            if b is not None:
-                back.append(b)
+        rest = items[1:]
+        if rest:
+            # every vertex's signed distance at once, then each polygon's least and greatest: a
+            # polygon is cut only when it has vertices on both sides
+            counts = np.fromiter((len(p.vertices) for p in rest), dtype=np.intp, count=len(rest))
+            starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+            d = np.concatenate([p.vertices for p in rest]) @ normal - offset
+            lowest = (np.minimum.reduceat(d, starts) >= -EPSILON).tolist()
+            highest = (np.maximum.reduceat(d, starts) <= EPSILON).tolist()
+            for k, (p, low, high) in enumerate(zip(rest, lowest, highest)):
+                if low and high:
+                    node.polygons.append(p)  # coplanar: kept at the node
+                elif low:
+                    front.append(p)
+                elif high:
+                    back.append(p)
+                else:
+                    f, b = split(p, normal, offset, d[starts[k]:starts[k] + counts[k]])
+                    if f is not None:
+                        front.append(f)
+                    if b is not None:
+                        back.append(b)
         if parent is None:
             root = node
         else:

@@ -7,6 +7,7 @@ Consecutive pieces of one object form a run, drawn with that object's program.
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 
@@ -36,7 +37,12 @@ class Run:
 
 def scene_polygons(scene) -> list:
     """Every triangle of the scene as a world-space bsp.Polygon with its attributes."""
-    polygons = []
+    _check(scene)
+    return _polygons(scene.objects)
+
+
+def _check(scene) -> None:
+    """SceneError unless the painter can draw the scene: few enough triangles, all opaque."""
     total = sum(len(obj.load_mesh().faces) for obj in scene.objects)
     if total > MAX_TRIANGLES:
         raise SceneError(f"{scene.path}: render.hidden_surface = \"bsp\": expected at most {MAX_TRIANGLES} triangles "
@@ -45,6 +51,11 @@ def scene_polygons(scene) -> list:
         if obj.material.transparent or obj.material.bump_map is not None:
             raise SceneError(f"{scene.path}: objects[{index}]: render.hidden_surface = \"bsp\" draws opaque objects "
                              "without bump maps (transparency and bump maps need the z-buffer mode)")
+
+
+def _polygons(objects) -> list:
+    polygons = []
+    for index, obj in enumerate(objects):
         mesh = obj.load_mesh()
         model = model_matrix(obj.translate, obj.rotate, obj.scale)
         world = (np.concatenate([mesh.positions, np.ones((len(mesh.positions), 1))], axis=1) @ model.T)[:, :3]
@@ -60,10 +71,17 @@ def scene_polygons(scene) -> list:
     return polygons
 
 
-@functools.lru_cache(maxsize=8)
 def scene_tree(scene):
-    """The scene's BSP tree, built once per scene (it does not depend on the eye)."""
-    return bsp.build(scene_polygons(scene))
+    """The scene's BSP tree. It depends on neither the eye nor the materials, so the frame and
+    the faces of its dynamic cube maps (the same objects, their mirrors' materials changed) share
+    one tree."""
+    _check(scene)
+    return _geometry_tree(tuple(dataclasses.replace(obj, material=None) for obj in scene.objects))
+
+
+@functools.lru_cache(maxsize=8)
+def _geometry_tree(objects):
+    return bsp.build(_polygons(objects))
 
 
 def runs(scene) -> list[Run]:

@@ -29,7 +29,7 @@ def test_the_order_is_what_hides_surfaces(backend, monkeypatch):
     zbuffer = glpipe.render(glpipe.load_scene(SCENES / "bsp_zbuffer.toml"), backend=backend)
     original = painter.runs
     monkeypatch.setattr(painter, "runs", lambda s: list(reversed(original(s))))
-    painter.scene_tree.cache_clear()
+    painter._geometry_tree.cache_clear()
     # a different eye makes a new scene value, so the GPU prepares (and orders) it afresh
     import dataclasses
     nudged = dataclasses.replace(scene, camera=dataclasses.replace(scene.camera, fov_y=45.0001))
@@ -45,3 +45,17 @@ def test_bsp_mode_limits(tmp_path):
     assert "inline.toml:6: objects[0].material.opacity" in str(caught.value)
     with pytest.raises(glpipe.SceneError, match="at most 2048 triangles"):
         scene_from('[render]\nhidden_surface = "bsp"\n[[objects]]\nmesh = "icosphere"\nparams = { subdivisions = 4 }\n')
+
+
+def test_the_faces_of_a_dynamic_cube_map_share_the_frames_tree():
+    """The tree depends on the objects' geometry, not on the eye or the materials: a mirror's six
+    faces (the other objects, their own mirrors turned off) are one more tree, not six."""
+    text = ('[render]\nsize = [24, 20]\nhidden_surface = "bsp"\n'
+            '[[objects]]\nmesh = "box"\n[objects.material]\nenvironment = "scene"\nreflectivity = 0.5\ncubemap_size = 8\n'
+            '[[objects]]\nmesh = "torus"\ntranslate = [1.5, 0, 0]\n[objects.params]\nmajor_segments = 8\nminor_segments = 6\n[objects.material]\nenvironment = "scene"\nreflectivity = 0.5\ncubemap_size = 8\n')
+    scene = scene_from(text)
+    painter._geometry_tree.cache_clear()
+    glpipe.render(scene, backend="cpu")
+    # the frame (both objects), the box's faces (the torus), the torus's faces (the box)
+    assert painter._geometry_tree.cache_info().misses == 3
+    assert painter._geometry_tree.cache_info().hits == 10  # 13 views in all
