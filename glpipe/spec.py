@@ -71,6 +71,8 @@ class Evidence:
               opaque triangle at the pixel within reach of both depths matches the colour
     depth_error: pixels (k,) -> (k,) float64: how far two implementations' window z of the
               pixel's surface may differ by the float32 rounding of its vertices' transform
+    depth_slope: pixels (k,) -> (k,) float64: |dz/dx| + |dz/dy| of the plane of the triangle the
+              pixel shows (0 where none): a sliver seen edge-on has no neighbour on it to measure
     curve_color: (H * W, 4) int16  the colour an implicit curve drew at the pixel, kept when a later
               shape covers it (-1: no curve there): where a curve sits a pixel over, a test may
               show it beside where the reference does, even under a line it leaves out
@@ -106,6 +108,7 @@ class Evidence:
     clipped_curve: np.ndarray = None
     in_window: np.ndarray = None
     depth_error: object = None
+    depth_slope: object = None
     contenders: object = None
     undefined: np.ndarray = None
     nudged: object = None
@@ -357,6 +360,8 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
     in_range = ((b >= around.min(axis=1) - slack[:, None]) & (b <= around.max(axis=1) + slack[:, None])).all(axis=1)
     # depth: two bits of the 24-bit buffer, plus the slope times the sample position error
     depth_slope = np.nan_to_num(_slope(np.where(a_depth < 1.0, a_depth, np.nan)[..., None], ys, xs)[:, 0], nan=0.0)
+    if evidence.depth_slope is not None:
+        depth_slope = np.maximum(depth_slope, evidence.depth_slope(pixels))
     depth_bound = DEPTH_STEPS * 2.0 ** -24 + depth_slope * delta
     if evidence.depth_error is not None:
         depth_bound = depth_bound + evidence.depth_error(pixels)
@@ -399,6 +404,11 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
     curve = (kind == CURVE) | (_neighbourhood(evidence.kind.reshape(h, w), ys, xs) == CURVE).any(axis=1)
     behind_curve = np.abs(evidence.behind[pixels].astype(np.int64) - b).max(axis=1) <= steps
     ok |= curve & ((candidate <= steps) | ((kind == CURVE) & behind_curve))  # or left out, showing what lies behind
+    # the curve a pixel over, beside where the reference drew it under a later shape: no shape
+    # covers this pixel in the reference, so the test's curve pixel here stays in sight
+    beside_covered = ~line_pixels & np.isin(kind, (BACKGROUND, MESH, SKY)) & curve_shifted
+    ok |= beside_covered
+    curve |= beside_covered
     # the curve a pixel over, just inside the window, beside a pixel of it the window cut away
     if evidence.in_window is not None:
         ok |= evidence.in_window[pixels] & ~line_pixels & _shows_beside(evidence.clipped_curve, h, w, ys, xs, b, steps)

@@ -346,3 +346,23 @@ def test_an_owner_dying_inside_an_iteration_over_the_cache_is_safe():
     assert not any(h.released for h in handles)  # no GL call from a finalizer
     cache.trim()
     assert all(h.released for h in handles)
+
+
+def test_a_new_owner_with_a_dead_owners_id_gets_its_own_entry():
+    """CPython gives a new object the address of one just freed, so a mesh's vertex arrays keyed
+    by ``id(mesh)`` could be found for the next mesh made there (found by the fuzzer: a scene
+    drew another scene's triangles, only when its meshes happened to land at a freed address).
+    The lookup takes the dead owners out first."""
+    from glpipe.gpu.resources import ResourceCache
+
+    class Owner:
+        pass
+
+    cache = ResourceCache()
+    first = Owner()
+    key = ("vao", id(first))
+    assert cache.get(key, lambda: ("first's", [], 10, []), first) == "first's"
+    del first  # its finalizer notes the key; the next object may be made at its address
+    second = Owner()
+    assert cache.get(key, lambda: ("second's", [], 10, []), second) == "second's"
+    assert cache.get(key, lambda: ("third's", [], 10, []), second) == "second's"

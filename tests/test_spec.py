@@ -287,14 +287,16 @@ def _without(evidence, name):
 @pytest.mark.parametrize("name,hooks,stage", [("undefined", ["undefined"], None),
                                                ("curve_behind", ["curve_behind", "below_shapes"], "line"),
                                                ("sky_corners", ["sky_corners"], None),
-                                               ("clipped_curve", ["clipped_curve"], None)])
+                                               ("clipped_curve", ["clipped_curve"], None),
+                                               ("curve_under_line", ["curve_color"], None)])
 def test_scenes_the_fuzzer_found_pass_by_their_latitude_and_fail_without_it(gpu, name, hooks, stage):
     """Each scene failed spec mode on llvmpipe until its latitude was added: a bump map over
     zero-area texture coordinates normalizes a zero vector (undefined, any colour); a curve left
     out under a line left out shows what lay behind both (its line pixel; ``stage``: the bound
     judged, None for the whole verdict); a sky ray at a cube corner takes the implementation's
     corner texel; a circle a pixel over shows just inside the [clip] window, beside a pixel of the
-    reference's circle that the window cut away."""
+    reference's circle that the window cut away; a circle a pixel over shows beside the reference's
+    circle pixel that a later polyline covers."""
     from glpipe.validate import spec_reference, subpixel_bits
 
     scene = glpipe.load_scene(FOUND / f"{name}.toml")
@@ -308,6 +310,24 @@ def test_scenes_the_fuzzer_found_pass_by_their_latitude_and_fail_without_it(gpu,
     for hook in hooks:
         _without(spec[0], hook)
     assert not judged(compare(reference, tested, spec=spec))
+
+
+def test_a_sliver_seen_edge_on_takes_its_depth_bound_from_its_own_plane(gpu):
+    """An icosahedron seen edge-on from a mirror's centre (found by the fuzzer in a dynamic cube
+    map's face): one pixel per row, so no neighbour on the same triangle gives the depth slope;
+    the triangle's plane does. The bound stays finite: depth moved by 0.05 still fails."""
+    from glpipe.spec import verdict
+    from glpipe.validate import subpixel_bits
+
+    the_plan = planning.plan(glpipe.load_scene(FOUND / "sliver_depth.toml")).target_plan("objects[0].face2")
+    tested = gpu.execute(the_plan)
+    evidence = Evidence(tuple(the_plan.size))
+    reference = execute(the_plan, evidence)
+    assert verdict(reference, tested, evidence, subpixel_bits()).passed
+    moved = dataclasses.replace(tested, depth=np.where(tested.depth < 1, tested.depth - 0.05, 1.0).astype(tested.depth.dtype))
+    assert verdict(reference, moved, evidence, subpixel_bits()).failing["depth"] > 0
+    evidence.depth_slope = None
+    assert verdict(reference, tested, evidence, subpixel_bits()).failing["depth"] > 0
 
 
 def test_a_step_in_a_varying_may_go_either_way_within_its_precision(gpu):

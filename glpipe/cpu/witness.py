@@ -36,6 +36,7 @@ class Witness:
         evidence.reshade = self.reshade
         evidence.surfaces = self.surfaces
         evidence.depth_error = self.depth_error
+        evidence.depth_slope = self.depth_slope
         evidence.contenders = self.contenders
         evidence.nudged = self.nudged
         evidence.sky_corners = None  # set when a sky is drawn
@@ -218,6 +219,21 @@ class Witness:
                 self._vertex_errors[k] = transform_depth_error(record.uniforms.mvp, record.positions)
             mine = owner == k
             out[mine] = self._vertex_errors[k][record.vertices[self.owner_tri[pixels[mine]]]].max(axis=1)
+        return out
+
+    def depth_slope(self, pixels: np.ndarray) -> np.ndarray:
+        """(k,) float64: |dz/dx| + |dz/dy| of the window-space plane of the triangle each pixel
+        shows; 0 where no mesh draw owns the pixel."""
+        out = np.zeros(len(pixels))
+        owner = self.owner[pixels]
+        for k in np.unique(owner[owner >= 0]):
+            mine = np.flatnonzero(owner == k)
+            w = self.records[k].triangles.window[self.owner_tri[pixels[mine]]].astype(np.float64)
+            normal = np.cross(w[:, 1] - w[:, 0], w[:, 2] - w[:, 0])
+            # the plane z = z0 + a x + b y has normal (-a, -b, 1) * n_z; edge-on (n_z ~ 0) is unbounded
+            with np.errstate(divide="ignore", invalid="ignore"):
+                slope = (np.abs(normal[:, 0]) + np.abs(normal[:, 1])) / np.abs(normal[:, 2])
+            out[mine] = np.nan_to_num(slope, nan=0.0, posinf=np.inf)
         return out
 
     def sky_drawn(self, inverse_view_projection, size, environment) -> None:

@@ -62,6 +62,7 @@ class ResourceCache:
         """The value for ``key``; ``make()`` -> (value, gl_objects, nbytes, depends) on a miss.
         ``owner``: the object the entry is made for (its key holds only its id): the entry goes
         when the object does."""
+        self._drop_dead()  # a dead owner's id may already be a new object's: never its entry
         entry = self._entries.get(key)
         if entry is None:
             value, objects, nbytes, depends = make()
