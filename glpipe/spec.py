@@ -63,6 +63,7 @@ class Evidence:
     behind  : (H * W, 4) uint8   at pixels of 2D shapes: the colour before the shape was drawn
     nudged  : pixels (k,), amount -> ((k, 4), (k, 4)) int64: the colour range of the winning fragment
               shaded with its smooth varyings moved by their interpolation precision either way
+    nudged_blend: the same where fragments were blended (every layer nudged, blended in order)
     sky_corners: pixels (k,) -> ((k, 4), (k, 4)) int64: the sky's colour range where its lookup's
               corner texel (three faces meeting) is the implementation's choice (None: no sky)
     undefined: (H * W,) bool     the fragment shader's result there is not a number (normalize of a
@@ -112,6 +113,7 @@ class Evidence:
     contenders: object = None
     undefined: np.ndarray = None
     nudged: object = None
+    nudged_blend: object = None
     sky_corners: object = None
     alpha_band: np.ndarray = None
     alpha_color: np.ndarray = None
@@ -423,6 +425,9 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
     band[near] = True
     band &= ~line_pixels & ~curve
     ok |= band & ((candidate <= slack) | in_range) & (~cov_b | depth_candidate)
+    # a 2D polygon's pixel in the band left out shows what was under the polygon, even where all
+    # around is inside (the edge of a triangle of its winding-number fan, inside the outline)
+    ok |= band & (kind == POLYGON) & (np.abs(evidence.behind[pixels].astype(np.int64) - b).max(axis=1) <= slack)
     # else the triangle whose edge it is, shaded at the pixel (its attributes extrapolated); under
     # blended layers, a colour between that surface's and the reference's
     ask = band & ~ok
@@ -487,6 +492,12 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
     if nudge_me.any() and evidence.nudged is not None:
         which = np.flatnonzero(nudge_me)[:CONTENDED_PIXELS]
         ok[which[_between(b[which], *evidence.nudged(pixels[which], VARYING_PRECISION), slack[which])]] = True
+
+    # the same for blended fragments: each layer's varyings nudged, blended over the extremes below
+    blend_me = ~ok & ((kind == MESH) | (kind == SKY)) & (evidence.layers[pixels] > 0) & depth_ok
+    if blend_me.any() and evidence.nudged_blend is not None:
+        which = np.flatnonzero(blend_me)[:CONTENDED_PIXELS]
+        ok[which[_between(b[which], *evidence.nudged_blend(pixels[which], VARYING_PRECISION), slack[which])]] = True
 
     # seamless cube maps leave the corner texel, where three faces meet, to the implementation
     # (8.13): the sky's lookup with it anywhere between the other three taps

@@ -281,14 +281,18 @@ FOUND = ROOT / "tests" / "fuzz_found"
 def _without(evidence, name):
     """The evidence with one of its latitudes taken away."""
     old = getattr(evidence, name)
-    setattr(evidence, name, None if callable(old) else (np.zeros_like(old) if old.dtype == bool else np.full_like(old, -1)))
+    # a layer of colours holds -1 where it has none; behind (uint8) is then transparent black
+    setattr(evidence, name, None if callable(old) else (np.zeros_like(old) if old.dtype.kind in "bu" else np.full_like(old, -1)))
 
 
 @pytest.mark.parametrize("name,hooks,stage", [("undefined", ["undefined"], None),
                                                ("curve_behind", ["curve_behind", "below_shapes"], "line"),
                                                ("sky_corners", ["sky_corners"], None),
                                                ("clipped_curve", ["clipped_curve"], None),
-                                               ("curve_under_line", ["curve_color"], None)])
+                                               ("curve_under_line", ["curve_color"], None),
+                                               ("undefined_blended", ["undefined", "nudged_blend"], None),
+                                               ("polygon_fan_edge", ["behind"], "coverage"),
+                                               ("nudged_blend", ["nudged_blend"], None)])
 def test_scenes_the_fuzzer_found_pass_by_their_latitude_and_fail_without_it(gpu, name, hooks, stage):
     """Each scene failed spec mode on llvmpipe until its latitude was added: a bump map over
     zero-area texture coordinates normalizes a zero vector (undefined, any colour); a curve left
@@ -296,7 +300,10 @@ def test_scenes_the_fuzzer_found_pass_by_their_latitude_and_fail_without_it(gpu,
     judged, None for the whole verdict); a sky ray at a cube corner takes the implementation's
     corner texel; a circle a pixel over shows just inside the [clip] window, beside a pixel of the
     reference's circle that the window cut away; a circle a pixel over shows beside the reference's
-    circle pixel that a later polyline covers."""
+    circle pixel that a later polyline covers; a transparent triangle whose normals cancel blends
+    an undefined colour (a zero normal nudged has a direction: the nudge explains it too); a self-intersecting polygon leaves out a pixel on an edge of its
+    winding-number fan, inside its outline, showing what was under it; a transparent box whose
+    faces lie on its solid checker's cell boundaries takes either cell in each blended layer."""
     from glpipe.validate import spec_reference, subpixel_bits
 
     scene = glpipe.load_scene(FOUND / f"{name}.toml")

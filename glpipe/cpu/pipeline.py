@@ -348,9 +348,12 @@ def blended_draw(item, framebuffer: Framebuffer, rendered: dict, witness: Witnes
     # one blend of all the draw's fragments: the rasterizer hands them over in chunks (small
     # triangles, then large ones row by row), not in primitive order, and blend() orders them
     tri, x, y, order, pixel, _ = (np.concatenate(parts) for parts in zip(*passed))
-    blend(framebuffer, pixel, order, shade(record, tri, x, y), item.state.blend)
+    colour = shade(record, tri, x, y)
     if witness is not None:
-        witness.blended(pixel, mipmapped(record))
+        witness.blending(record, tri, x, y, pixel, order, framebuffer.color)
+    blend(framebuffer, pixel, order, colour, item.state.blend)
+    if witness is not None:
+        witness.blended(pixel, mipmapped(record), colour)
 
 
 def peel(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | None = None) -> None:
@@ -363,12 +366,13 @@ def peel(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | None = 
         if witness is not None:
             witness.drew(record)
         for tri, x, y, order, pixel, z in passed:
+            colour = shade(record, tri, x, y)
             if witness is not None:
-                witness.blended(pixel, mipmapped(record))
+                witness.blended(pixel, mipmapped(record), colour)
             pixels.append(pixel)
             zs.append(z)
             orders.append(order + submitted)
-            colors.append(shade(record, tri, x, y))
+            colors.append(colour)
         submitted += len(record.triangles)
     if pixels:
         resolve_abuffer(framebuffer, np.concatenate(pixels), np.concatenate(zs), np.concatenate(orders),

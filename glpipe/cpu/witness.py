@@ -41,6 +41,9 @@ class Witness:
         evidence.nudged = self.nudged
         evidence.sky_corners = None  # set when a sky is drawn
         self._vertex_errors: dict = {}  # record index -> (n,) transform_depth_error of its vertices
+        self.blends: list = []  # (record, tri, x, y, pixel, order) of each blended draw, in drawing order
+        self.under = None       # (H * W, 4) uint8: the colour buffer before the first blended draw
+        evidence.nudged_blend = self.nudged_blend
 
     def drew(self, record) -> None:
         w = record.clipped[..., :2]
@@ -116,9 +119,13 @@ class Witness:
         e.lookups[pixels] = any(s is not None for s in (u.texture, u.specular_map, u.bump_map, u.volume)) or (
             u.environment is not None and u.reflectivity > 0)
 
-    def blended(self, pixels: np.ndarray, textured: bool) -> None:
+    def blended(self, pixels: np.ndarray, textured: bool, colour: np.ndarray | None = None) -> None:
+        """Fragments blended at ``pixels``; ``colour``: (k, 4) float32, as shaded (a blend of a
+        result that is not a number is undefined too)."""
         e = self.evidence
         np.add.at(e.layers, pixels, 1)
+        if colour is not None:
+            e.undefined[pixels[~np.isfinite(colour).all(axis=1)]] = True
         e.kind[pixels] = np.where(e.kind[pixels] == 0, MESH, e.kind[pixels])
         e.textured[pixels] |= textured
 
@@ -263,6 +270,45 @@ class Witness:
                 c = float_to_unorm8(self.shade(self.records[k], self.owner_tri[p], p % width, p // width,
                                                nudge=step)).astype(np.int64)
                 low[mine], high[mine] = np.minimum(low[mine], c), np.maximum(high[mine], c)
+        return low, high
+
+    def blending(self, record, tri, x, y, pixel, order, color_buffer: np.ndarray) -> None:
+        """A draw's fragments (k,) about to be blended in primitive ``order`` over ``color_buffer``."""
+        if self.under is None:
+            self.under = color_buffer.reshape(-1, 4).copy()
+        self.blends.append((record, tri, x, y, pixel, order))
+
+    def nudged_blend(self, pixels: np.ndarray, amount: float) -> tuple[np.ndarray, np.ndarray]:
+        """((k, 4), (k, 4)) int64: the least and greatest colour blending can make at ``pixels``
+        when every blended fragment there is shaded with its smooth varyings nudged by -amount or
+        +amount: the blend of 8-bit colours is monotonic in source and destination, so the
+        extremes of each layer blended over the extremes below bound the result."""
+        from .fragment_ops import mul8
+
+        low = self.under[pixels].astype(np.int64)
+        high = low.copy()
+        width = self.evidence.size[0]
+        for record, tri, x, y, pixel, order in self.blends:
+            mine = np.flatnonzero(np.isin(pixel, pixels))
+            if not len(mine):
+                continue
+            mine = mine[np.lexsort((order[mine], pixel[mine]))]  # per pixel, in primitive order
+            shaded = [float_to_unorm8(self.shade(record, tri[mine], x[mine], y[mine], nudge=step)).astype(np.int64)
+                      for step in (-amount, amount)]
+            src_low, src_high = np.minimum(*shaded), np.maximum(*shaded)
+            where = np.searchsorted(pixels, pixel[mine])
+            first = np.r_[True, where[1:] != where[:-1]]
+            layer = np.arange(len(where)) - np.maximum.accumulate(np.where(first, np.arange(len(where)), 0))
+            for k in range(int(layer.max()) + 1):
+                sel = layer == k
+                at = where[sel]
+                outs = []
+                for src in (src_low[sel], src_high[sel]):
+                    a = src[:, 3:4]
+                    for dst in (low[at], high[at]):
+                        outs.append(np.minimum(np.concatenate([mul8(src[:, :3], a) + mul8(dst[:, :3], 255 - a),
+                                                               a + mul8(dst[:, 3:4], 255 - a)], axis=1), 255))
+                low[at], high[at] = np.minimum.reduce(outs), np.maximum.reduce(outs)
         return low, high
 
     def reshade(self, pixels: np.ndarray, lod) -> np.ndarray:
