@@ -77,6 +77,9 @@ TYPE_NAMES = {
 # |uv_scale| beyond this: a float32 texture coordinate (24 bits) of a 1000-repeat texture keeps
 # under 2^-14 of a repeat, a 16th of a texel of a 1024-texel texture; the fuzzer's 1e8 made any texel
 MAX_UV_SCALE = 1000.0
+# solid_scale beyond this: interpolated object-space positions times the scale move a solid
+# texture's noise by a visible part of its period (the fuzzer's 1e5 and 1e8 made any value)
+MAX_SOLID_SCALE = 1e4
 
 
 @dataclass(frozen=True)
@@ -282,7 +285,7 @@ ROWS: tuple[Key, ...] = tuple([
         ("solid_texture", "choice", None, "a solid (3D) texture evaluated at the object-space position",
          dict(choices=SOLID_TEXTURES)),
         ("solid_scale", "float", 4.0, "object-space position multiplied by this before the solid texture",
-         dict(uniform="u_solid_scale", low=0.0, open=True)),
+         dict(uniform="u_solid_scale", low=0.0, open=True, high=MAX_SOLID_SCALE)),
         ("volume", "file", None, "a .npy (D, H, W) or (D, H, W, C) array over the object's bounding box "
                                  "(floats in [0, 1])"),
     ),

@@ -66,6 +66,7 @@ class Evidence:
     nudged_blend: the same where fragments were blended (every layer nudged, blended in order)
     sky_corners: pixels (k,) -> ((k, 4), (k, 4)) int64: the sky's colour range where its lookup's
               corner texel (three faces meeting) is the implementation's choice (None: no sky)
+    mirror_corners: pixels (k,) -> the same range of a reflecting fragment, its lookup's corner free
     undefined: (H * W,) bool     the fragment shader's result there is not a number (normalize of a
               zero vector, ...): GLSL leaves it undefined, so any colour is permitted
     contenders: pixels, depth, reach, colour, test depth, slack -> (k,) bool: a fragment of any
@@ -115,6 +116,7 @@ class Evidence:
     nudged: object = None
     nudged_blend: object = None
     sky_corners: object = None
+    mirror_corners: object = None
     alpha_band: np.ndarray = None
     alpha_color: np.ndarray = None
     alpha_depth: np.ndarray = None
@@ -384,11 +386,13 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
     # a left-out one with a line pixel of the test beside it (or not one the rule makes), showing
     # what the reference had there before the line or around it
     line_pixels = np.zeros(len(pixels), bool)
+    near_line = np.zeros(len(pixels), bool)  # within reach of a line that may leave the pixel out
     for segments, color in evidence.lines:
         reach = nearest_segment(pixels, w, [segments], 2.0 + delta, "l1")
         ends = nearest_segment(pixels, w, [np.stack([segments[:, 0], segments[:, 0]], axis=1),
                                            np.stack([segments[:, 1], segments[:, 1]], axis=1)], 0.5 + delta, "l1")
         mine = reach <= 2.0 + delta
+        near_line |= mine
         b_line, a_line = (b == color).all(axis=1), (a == color).all(axis=1)
         drawn, left_out = mine & b_line & ~a_line, mine & a_line & ~b_line
         beside = (_neighbourhood(b_color, ys, xs).astype(np.int64) == color).all(axis=2).any(axis=1)
@@ -406,6 +410,8 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
     curve = (kind == CURVE) | (_neighbourhood(evidence.kind.reshape(h, w), ys, xs) == CURVE).any(axis=1)
     behind_curve = np.abs(evidence.behind[pixels].astype(np.int64) - b).max(axis=1) <= steps
     ok |= curve & ((candidate <= steps) | ((kind == CURVE) & behind_curve))  # or left out, showing what lies behind
+    # left out over a line that may leave the pixel out too: what lay below both
+    ok |= (kind == CURVE) & near_line & _shows(evidence.below_shapes[pixels], b, steps)
     # the curve a pixel over, beside where the reference drew it under a later shape: no shape
     # covers this pixel in the reference, so the test's curve pixel here stays in sight
     beside_covered = ~line_pixels & np.isin(kind, (BACKGROUND, MESH, SKY)) & curve_shifted
@@ -439,6 +445,7 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
         layered = (evidence.layers[pixels[q]] > 0)[:, None]
         low = np.where(layered, np.minimum(colours, a[q]), colours) - slack[q, None]
         high = np.where(layered, np.maximum(colours, a[q]), colours) + slack[q, None]
+        depths = np.where(np.isnan(depths), za[q], depths)  # a polygon's: the depth under it
         match = valid & ((b[q] >= low) & (b[q] <= high)).all(axis=1) & (
             ~cov_b[q] | (np.abs(depths - zb[q]) <= depth_bound[q] + DEPTH_STEPS * 2.0 ** -24))
         ok[q[match]] = True
@@ -505,6 +512,12 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
     if sky_left.any() and evidence.sky_corners is not None:
         which = np.flatnonzero(sky_left)[:CONTENDED_PIXELS]
         ok[which[_between(b[which], *evidence.sky_corners(pixels[which]), slack[which])]] = True
+
+    # the same freedom in a mirror's lookup: the fragment shaded with its corner tap at either end
+    mirror_left = ~ok & (kind == MESH) & (evidence.layers[pixels] == 0) & depth_ok & evidence.lookups[pixels]
+    if mirror_left.any() and evidence.mirror_corners is not None:
+        which = np.flatnonzero(mirror_left)[:CONTENDED_PIXELS]
+        ok[which[_between(b[which], *evidence.mirror_corners(pixels[which]), slack[which])]] = True
 
     # equal depths: where another primitive's fragment lies within the depth bound of the one the
     # reference kept (coplanar faces, the same triangle wound both ways), rounding decides which

@@ -292,7 +292,10 @@ def _without(evidence, name):
                                                ("curve_under_line", ["curve_color"], None),
                                                ("undefined_blended", ["undefined", "nudged_blend"], None),
                                                ("polygon_fan_edge", ["behind"], "coverage"),
-                                               ("nudged_blend", ["nudged_blend"], None)])
+                                               ("nudged_blend", ["nudged_blend"], None),
+                                               ("mirror_corner", ["mirror_corners"], None),
+                                               ("curve_over_line", ["below_shapes"], "curve"),
+                                               ("polygon_edge_border", ["surfaces"], None)])
 def test_scenes_the_fuzzer_found_pass_by_their_latitude_and_fail_without_it(gpu, name, hooks, stage):
     """Each scene failed spec mode on llvmpipe until its latitude was added: a bump map over
     zero-area texture coordinates normalizes a zero vector (undefined, any colour); a curve left
@@ -303,7 +306,10 @@ def test_scenes_the_fuzzer_found_pass_by_their_latitude_and_fail_without_it(gpu,
     circle pixel that a later polyline covers; a transparent triangle whose normals cancel blends
     an undefined colour (a zero normal nudged has a direction: the nudge explains it too); a self-intersecting polygon leaves out a pixel on an edge of its
     winding-number fan, inside its outline, showing what was under it; a transparent box whose
-    faces lie on its solid checker's cell boundaries takes either cell in each blended layer."""
+    faces lie on its solid checker's cell boundaries takes either cell in each blended layer; a
+    mirror's lookup into a tiny dynamic cube map takes the implementation's corner texel; a circle
+    left out over a parametric curve left out shows the sphere below both; a polygon covers a
+    band pixel at the image border where no neighbour in the reference shows it."""
     from glpipe.validate import spec_reference, subpixel_bits
 
     scene = glpipe.load_scene(FOUND / f"{name}.toml")

@@ -153,17 +153,21 @@ def resolve_abuffer(framebuffer: Framebuffer, pixel: np.ndarray, z: np.ndarray, 
     fragment at exactly the depth of the one taken before it is skipped (peeling keeps one
     fragment per depth: the first drawn); at most ``max_layers`` are kept. Each is blended over
     the image farthest first, with the framebuffer's 8-bit results in between.
+
+    Returns the indices (j,) of the fragments blended and their blend order (j,) (per pixel,
+    the smaller first).
     """
     if len(pixel) == 0:
-        return
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
     z = z.astype(np.float32)
     sort = np.lexsort((order, z, pixel))
     pixel, z, rgba = pixel[sort], z[sort], rgba[sort]
     new_pixel = np.r_[True, pixel[1:] != pixel[:-1]]
     keep = new_pixel | np.r_[True, z[1:] != z[:-1]]
-    pixel, rgba = pixel[keep], rgba[keep]
+    pixel, rgba, sort = pixel[keep], rgba[keep], sort[keep]
     new_pixel = np.r_[True, pixel[1:] != pixel[:-1]]
     rank = np.arange(len(pixel)) - np.maximum.accumulate(np.where(new_pixel, np.arange(len(pixel)), 0))
     near = rank < max_layers
     # farthest first: a larger rank is applied earlier
     blend(framebuffer, pixel[near], -rank[near], rgba[near])
+    return sort[near], -rank[near]

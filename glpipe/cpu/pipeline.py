@@ -350,7 +350,7 @@ def blended_draw(item, framebuffer: Framebuffer, rendered: dict, witness: Witnes
     tri, x, y, order, pixel, _ = (np.concatenate(parts) for parts in zip(*passed))
     colour = shade(record, tri, x, y)
     if witness is not None:
-        witness.blending(record, tri, x, y, pixel, order, framebuffer.color)
+        witness.blending([record], tri, x, y, pixel, order, framebuffer.color)
     blend(framebuffer, pixel, order, colour, item.state.blend)
     if witness is not None:
         witness.blended(pixel, mipmapped(record), colour)
@@ -359,10 +359,12 @@ def blended_draw(item, framebuffer: Framebuffer, rendered: dict, witness: Witnes
 def peel(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | None = None) -> None:
     """Depth peeling's result by its definition: every fragment of the pass's draws in front of
     the opaque depth, in an A-buffer, resolved nearest first to at most ``p.peel.layers``."""
-    pixels, zs, orders, colors = [], [], [], []
+    pixels, zs, orders, colors, fragments = [], [], [], [], []
+    records = []
     submitted = 0
     for item in p.draws:
         record, passed = fragments_passing(item, framebuffer, rendered)
+        records.append(record)
         if witness is not None:
             witness.drew(record)
         for tri, x, y, order, pixel, z in passed:
@@ -373,10 +375,16 @@ def peel(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | None = 
             zs.append(z)
             orders.append(order + submitted)
             colors.append(colour)
+            fragments.append((np.full(len(tri), len(records) - 1), tri, x, y))
         submitted += len(record.triangles)
     if pixels:
-        resolve_abuffer(framebuffer, np.concatenate(pixels), np.concatenate(zs), np.concatenate(orders),
-                        np.concatenate(colors), p.peel.layers)
+        before = framebuffer.color.copy() if witness is not None else None
+        pixel = np.concatenate(pixels)
+        kept, order = resolve_abuffer(framebuffer, pixel, np.concatenate(zs), np.concatenate(orders),
+                                      np.concatenate(colors), p.peel.layers)
+        if witness is not None:
+            which, tri, x, y = (np.concatenate(parts)[kept] for parts in zip(*fragments))
+            witness.blending(records, tri, x, y, pixel[kept], order, before, which)
 
 
 def sky(item, framebuffer: Framebuffer, rendered: dict) -> None:

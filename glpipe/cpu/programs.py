@@ -14,7 +14,7 @@ import numpy as np
 from ..constants import ALPHA_OUTPUTS, SOLID_TEXTURES
 from ..lighting import LightArrays, MaterialTerms
 from ..plan import MIN_FILTERS, WRAPS
-from .cubemap import sample_cube, sample_volume
+from .cubemap import sample_cube, sample_cube_corner_range, sample_volume
 from .shading import dot, fragment_color, illuminate, normalize, reflect
 from .solid import solid_color
 from .texture import Sampler, level_of_detail, sample
@@ -75,6 +75,9 @@ class MeshUniforms:
     uniforms: dict                 # every uniform of the draw by its GLSL name (u_shininess, ...)
     vertex_color: bool = False     # HAS_VERTEX_COLOR: a_color scales the base colour
     alpha_output: str = "keep"     # ALPHA_MODE, by its glpipe.constants.ALPHA_OUTPUTS name
+    # spec mode only: the reflection's lookup with its cube-corner tap at the least (0) or the
+    # greatest (1) the spec permits (cubemap.sample_cube_corner_range); None: as GL_LINEAR samples
+    environment_corner: int | None = None
 
     @property
     def uses_uv(self) -> bool:
@@ -214,7 +217,9 @@ def mesh_fragment_shader(shading: str, smooth: dict, flat: dict, u: MeshUniforms
         # the environment seen in the mirror direction R = reflect(-V, N), mixed in by reflectivity
         R = reflect(normalize(smooth["v_world_position"] - u.eye), N)
         color = rgba[:, :3]
-        rgba[:, :3] = color + F32(u.reflectivity) * (sample_cube(u.environment, R)[:, :3] - color)
+        seen = sample_cube(u.environment, R) if u.environment_corner is None else \
+            sample_cube_corner_range(u.environment, R)[u.environment_corner]
+        rgba[:, :3] = color + F32(u.reflectivity) * (seen[:, :3] - color)
     return rgba
 
 

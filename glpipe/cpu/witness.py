@@ -14,6 +14,11 @@ from . import raster
 from .state import depth_to_fixed, fixed_to_depth, float_to_unorm8
 
 
+# where in [-amount, amount] a nudged fragment is shaded: the ends and between, since a texture
+# lookup whose coordinates move by more than a texel (a large uv_scale) is not monotonic in them
+NUDGES = np.linspace(-1.0, 1.0, 5)
+
+
 def mipmapped(record) -> bool:
     """A draw record whose colour comes through a mipmapped texture lookup."""
     u = record.uniforms
@@ -32,7 +37,8 @@ class Witness:
         self.records: list = []
         self.owner = np.full(n, -1, np.int64)
         self.owner_tri = np.zeros(n, np.int64)
-        self.edge_records: list = []  # per entry of evidence.edges: (record or None, its edge count)
+        # per entry of evidence.edges: (a mesh draw's record, or a 2D polygon's (4,) uint8 colour; its edge count)
+        self.edge_records: list = []
         evidence.reshade = self.reshade
         evidence.surfaces = self.surfaces
         evidence.depth_error = self.depth_error
@@ -41,9 +47,10 @@ class Witness:
         evidence.nudged = self.nudged
         evidence.sky_corners = None  # set when a sky is drawn
         self._vertex_errors: dict = {}  # record index -> (n,) transform_depth_error of its vertices
-        self.blends: list = []  # (record, tri, x, y, pixel, order) of each blended draw, in drawing order
+        self.blends: list = []  # (records, which, tri, x, y, pixel, order) of each blend, in drawing order
         self.under = None       # (H * W, 4) uint8: the colour buffer before the first blended draw
         evidence.nudged_blend = self.nudged_blend
+        evidence.mirror_corners = self.mirror_corners
 
     def drew(self, record) -> None:
         w = record.clipped[..., :2]
@@ -52,7 +59,8 @@ class Witness:
 
     def surfaces(self, pixels: np.ndarray, edges: np.ndarray):
         """((q, 4) uint8, (q,) depth, (q,) bool): at each pixel, the fragment of the triangle that
-        edge ``edges[k]`` belongs to (False where it has none: culled, or a polygon's edge)."""
+        edge ``edges[k]`` belongs to (False where it has none: culled). A 2D polygon's edge offers
+        the polygon's colour, at depth NaN: the polygon writes none, the depth is what was under."""
         colours = np.zeros((len(pixels), 4), np.uint8)
         depths = np.ones(len(pixels))
         valid = np.zeros(len(pixels), bool)
@@ -61,7 +69,10 @@ class Witness:
         for record, count in self.edge_records:
             mine = np.flatnonzero((edges >= start) & (edges < start + count))
             base, start = start, start + count
-            if record is None or not len(mine):
+            if not len(mine):
+                continue
+            if isinstance(record, np.ndarray):  # a polygon's colour
+                colours[mine], depths[mine], valid[mine] = record, np.nan, True
                 continue
             clipped = (edges[mine] - base) // 3
             tris = record.triangles
@@ -158,7 +169,7 @@ class Witness:
         elif item.shape.type == "polygon":
             p = np.asarray(item.shape.points, dtype=np.float64)
             e.edges.append(np.stack([p, np.roll(p, -1, axis=0)], axis=1))
-            self.edge_records.append((None, len(p)))
+            self.edge_records.append((float_to_unorm8(np.asarray(item.shape.color, np.float32)), len(p)))
 
     def contenders(self, pixels: np.ndarray, depth: np.ndarray, reach: np.ndarray, colour: np.ndarray,
                    test_depth: np.ndarray, slack: np.ndarray) -> np.ndarray:
@@ -171,7 +182,7 @@ class Witness:
         px, py = pixels % width, pixels // width
         centre = np.stack([px + 0.5, py + 0.5], axis=1)
         for record, _ in self.edge_records:
-            if record is None or record.object_id is not None or not len(record.triangles):
+            if isinstance(record, np.ndarray) or record.object_id is not None or not len(record.triangles):
                 continue
             window = record.triangles.window.astype(np.float64)  # (m, 3, 3)
             low, high = window[..., :2].min(axis=1), window[..., :2].max(axis=1)
@@ -258,7 +269,7 @@ class Witness:
 
     def nudged(self, pixels: np.ndarray, amount: float) -> tuple[np.ndarray, np.ndarray]:
         """((k, 4), (k, 4)) int64: the least and greatest colour of the winning fragments of
-        ``pixels`` shaded with their smooth varyings nudged by -amount and +amount (relative)."""
+        ``pixels`` shaded with their smooth varyings nudged by -amount to +amount (relative)."""
         low = np.full((len(pixels), 4), 256, np.int64)
         high = np.full((len(pixels), 4), -1, np.int64)
         width = self.evidence.size[0]
@@ -266,17 +277,42 @@ class Witness:
         for k in np.unique(owner[owner >= 0]):
             mine = np.flatnonzero(owner == k)
             p = pixels[mine]
-            for step in (-amount, amount):
+            for step in NUDGES * amount:
                 c = float_to_unorm8(self.shade(self.records[k], self.owner_tri[p], p % width, p // width,
                                                nudge=step)).astype(np.int64)
                 low[mine], high[mine] = np.minimum(low[mine], c), np.maximum(high[mine], c)
         return low, high
 
-    def blending(self, record, tri, x, y, pixel, order, color_buffer: np.ndarray) -> None:
-        """A draw's fragments (k,) about to be blended in primitive ``order`` over ``color_buffer``."""
+    def mirror_corners(self, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """((k, 4), (k, 4)) int64: the least and greatest colour of the winning fragments of
+        ``pixels`` when their reflection's cube-map lookup takes its corner tap (three faces
+        meeting) anywhere the spec permits; an empty range where the fragment reflects nothing."""
+        import dataclasses
+
+        low = np.full((len(pixels), 4), 256, np.int64)
+        high = np.full((len(pixels), 4), -1, np.int64)
+        width = self.evidence.size[0]
+        owner = self.owner[pixels]
+        for k in np.unique(owner[owner >= 0]):
+            record = self.records[k]
+            if record.uniforms.environment is None or record.uniforms.reflectivity <= 0:
+                continue
+            mine = np.flatnonzero(owner == k)
+            p = pixels[mine]
+            for corner in (0, 1):
+                cornered = dataclasses.replace(record, uniforms=dataclasses.replace(record.uniforms, environment_corner=corner))
+                c = float_to_unorm8(self.shade(cornered, self.owner_tri[p], p % width, p // width)).astype(np.int64)
+                low[mine], high[mine] = np.minimum(low[mine], c), np.maximum(high[mine], c)
+        return low, high
+
+    def blending(self, records: list, tri, x, y, pixel, order, color_buffer: np.ndarray, which=None) -> None:
+        """Fragments (k,) about to be blended in ``order`` (per pixel, the smaller first) over
+        ``color_buffer``: of ``records[which]`` (a draw's: ``which`` None, all of records[0]; an
+        A-buffer's: of several draws, interleaved by depth)."""
         if self.under is None:
             self.under = color_buffer.reshape(-1, 4).copy()
-        self.blends.append((record, tri, x, y, pixel, order))
+        which = np.zeros(len(tri), np.int64) if which is None else which
+        self.blends.append((records, which, tri, x, y, pixel, order))
 
     def nudged_blend(self, pixels: np.ndarray, amount: float) -> tuple[np.ndarray, np.ndarray]:
         """((k, 4), (k, 4)) int64: the least and greatest colour blending can make at ``pixels``
@@ -285,17 +321,23 @@ class Witness:
         extremes of each layer blended over the extremes below bound the result."""
         from .fragment_ops import mul8
 
+        if self.under is None:  # nothing blended
+            return np.full((len(pixels), 4), 256, np.int64), np.full((len(pixels), 4), -1, np.int64)
         low = self.under[pixels].astype(np.int64)
         high = low.copy()
-        width = self.evidence.size[0]
-        for record, tri, x, y, pixel, order in self.blends:
+        for records, which, tri, x, y, pixel, order in self.blends:
             mine = np.flatnonzero(np.isin(pixel, pixels))
             if not len(mine):
                 continue
-            mine = mine[np.lexsort((order[mine], pixel[mine]))]  # per pixel, in primitive order
-            shaded = [float_to_unorm8(self.shade(record, tri[mine], x[mine], y[mine], nudge=step)).astype(np.int64)
-                      for step in (-amount, amount)]
-            src_low, src_high = np.minimum(*shaded), np.maximum(*shaded)
+            mine = mine[np.lexsort((order[mine], pixel[mine]))]  # per pixel, in blending order
+            src_low = np.zeros((len(mine), 4), np.int64)
+            src_high = np.zeros((len(mine), 4), np.int64)
+            for r in np.unique(which[mine]):
+                sel = np.flatnonzero(which[mine] == r)
+                f = mine[sel]
+                shaded = [float_to_unorm8(self.shade(records[r], tri[f], x[f], y[f], nudge=step)).astype(np.int64)
+                          for step in NUDGES * amount]
+                src_low[sel], src_high[sel] = np.minimum.reduce(shaded), np.maximum.reduce(shaded)
             where = np.searchsorted(pixels, pixel[mine])
             first = np.r_[True, where[1:] != where[:-1]]
             layer = np.arange(len(where)) - np.maximum.accumulate(np.where(first, np.arange(len(where)), 0))
