@@ -295,7 +295,8 @@ def _without(evidence, name):
                                                ("nudged_blend", ["nudged_blend"], None),
                                                ("mirror_corner", ["mirror_corners"], None),
                                                ("curve_over_line", ["below_shapes"], "curve"),
-                                               ("polygon_edge_border", ["surfaces"], None)])
+                                               ("polygon_edge_border", ["surfaces"], None),
+                                               ("partition_boundary", ["curve_color"], "line")])
 def test_scenes_the_fuzzer_found_pass_by_their_latitude_and_fail_without_it(gpu, name, hooks, stage):
     """Each scene failed spec mode on llvmpipe until its latitude was added: a bump map over
     zero-area texture coordinates normalizes a zero vector (undefined, any colour); a curve left
@@ -309,7 +310,8 @@ def test_scenes_the_fuzzer_found_pass_by_their_latitude_and_fail_without_it(gpu,
     faces lie on its solid checker's cell boundaries takes either cell in each blended layer; a
     mirror's lookup into a tiny dynamic cube map takes the implementation's corner texel; a circle
     left out over a parametric curve left out shows the sphere below both; a polygon covers a
-    band pixel at the image border where no neighbour in the reference shows it."""
+    band pixel at the image border where no neighbour in the reference shows it; two lines left
+    out over a partition show its boundary a pixel over."""
     from glpipe.validate import spec_reference, subpixel_bits
 
     scene = glpipe.load_scene(FOUND / f"{name}.toml")

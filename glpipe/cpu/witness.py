@@ -150,10 +150,14 @@ class Witness:
         e.below_shapes[first] = before[first]
         drawn_as = kind.get(item.shape.type, CURVE)
         e.kind[pixels], e.layers[pixels], e.textured[pixels] = drawn_as, 0, False
-        if drawn_as == CURVE and item.shape.type != "partition":  # a thin curve, not a region's fill
-            e.curve_color[pixels] = after[pixels]
-            e.curve_behind[pixels] = before[pixels]
-            if item.clip is not None and item.clip.window is not None:
+        thin = pixels
+        if item.shape.type == "partition":  # its boundary curve is thin, not the regions' fill
+            colour = float_to_unorm8(np.asarray(item.shape.color, np.float32))
+            thin = pixels[(after[pixels] == colour).all(axis=1)]
+        if drawn_as == CURVE:
+            e.curve_color[thin] = after[thin]
+            e.curve_behind[thin] = before[thin]
+            if item.clip is not None and item.clip.window is not None and item.shape.type != "partition":
                 # the curve's pixels the window cut away: a pixel over, the test's curve is inside
                 from .shapes import shape_mask, window_mask
 
