@@ -17,7 +17,7 @@ from . import bsp
 from .camera import model_matrix
 from .errors import SceneError
 
-MAX_TRIANGLES = 2048  # the tree is built in Python and splits grow it faster than the input: 3586 triangles took 43 s
+MAX_TRIANGLES = 8192  # the tree is built in Python and splits grow it faster than the input: 6,912 triangles (36,723 pieces) build in 2 s
 FACE_BITS = 24
 
 # per-vertex attributes carried through the cuts: object-space position, normal, uv, and the

@@ -43,8 +43,8 @@ def test_bsp_mode_limits(tmp_path):
     with pytest.raises(glpipe.SceneError, match="opaque objects") as caught:
         scene_from(text)
     assert "inline.toml:6: objects[0].material.opacity" in str(caught.value)
-    with pytest.raises(glpipe.SceneError, match="at most 2048 triangles"):
-        scene_from('[render]\nhidden_surface = "bsp"\n[[objects]]\nmesh = "icosphere"\nparams = { subdivisions = 4 }\n')
+    with pytest.raises(glpipe.SceneError, match="at most 8192 triangles"):
+        scene_from('[render]\nhidden_surface = "bsp"\n[[objects]]\nmesh = "icosphere"\nparams = { subdivisions = 5 }\n')
 
 
 def test_the_faces_of_a_dynamic_cube_map_share_the_frames_tree():
