@@ -257,6 +257,12 @@ def load_volume(path) -> Volume:
     return Volume(np.ascontiguousarray(data), path.name)
 
 
+# the nearest a dynamic cube map's face camera sees: a surface through the object's centre is
+# seen edge-on there, and with a nearer plane float32 clip coordinates of its clipped vertices
+# (w ~ near) no longer lie on one line (the fuzzer: near = 1e-9 drew 7,730 pixels of an edge-on plane)
+FACE_NEAR_MIN = 1e-3
+
+
 def face_scenes(scene, index: int) -> list:
     """The six scenes whose renders are the faces of object ``index``'s dynamic cube map.
 
@@ -284,7 +290,7 @@ def face_scenes(scene, index: int) -> list:
     for face in range(6):
         forward, up = camera_for_face(face)
         camera = dataclasses.replace(scene.camera, eye=tuple(centre), target=tuple(centre + np.array(forward)), up=up,
-                                     fov_y=90.0, projection="perspective", near=min(scene.camera.near, 0.05),
+                                     fov_y=90.0, projection="perspective", near=min(max(scene.camera.near, FACE_NEAR_MIN), 0.05),
                                      intrinsics=None, pose=None)
         render = dataclasses.replace(scene.render, size=(size, size))
         # the 2D shapes (and their clip window) are drawn over the picture in its pixels: not part

@@ -74,9 +74,10 @@ TYPE_NAMES = {
 }
 
 
-# |uv_scale| beyond this: a float32 texture coordinate (24 bits) of a 1000-repeat texture keeps
-# under 2^-14 of a repeat, a 16th of a texel of a 1024-texel texture; the fuzzer's 1e8 made any texel
-MAX_UV_SCALE = 1000.0
+# |uv_scale| beyond this: varyings are interpolated to about 2^-17 of their size (14.6.3), so a
+# coordinate repeated 256 times may move by a fifth of a texel of a 256-texel texture; the fuzzer
+# found lookups (bump maps, linear filters) that any texel within two could explain at 1000
+MAX_UV_SCALE = 256.0
 # solid_scale beyond this: interpolated object-space positions times the scale move a solid
 # texture's noise by a visible part of its period (the fuzzer's 1e5 and 1e8 made any value)
 MAX_SOLID_SCALE = 1e4
@@ -261,7 +262,7 @@ ROWS: tuple[Key, ...] = tuple([
          dict(choices=TEXTURE_FILTERS)),
         ("texture_wrap", "choice", "repeat", "texture coordinates outside [0, 1]", dict(choices=TEXTURE_WRAPS)),
         ("uv_scale", "vec2", (1.0, 1.0), "texture coordinates multiplied by this; beyond 1 they repeat, wrap or clamp; "
-         "at most 1000 either way (float32 coordinates past that lose a texel's precision)",
+         "at most 256 either way (interpolated coordinates past that move by a visible part of a texel)",
          dict(uniform="u_uv_scale", scalar_ok=True, low=-MAX_UV_SCALE, high=MAX_UV_SCALE)),
         ("specular_map", "texture", None, "an image whose colour scales k_s"),
         ("bump_map", "texture", None, "heights in the red channel: normals perturbed per fragment",

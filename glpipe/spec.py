@@ -398,8 +398,10 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
         beside = (_neighbourhood(b_color, ys, xs).astype(np.int64) == color).all(axis=2).any(axis=1)
         beside |= (xs == 0) | (xs == w - 1) | (ys == 0) | (ys == h - 1)  # its neighbour may be off the image
         behind = np.abs(evidence.behind[pixels].astype(np.int64) - b).max(axis=1)
+        # (what lay behind may be undefined: a surface whose shader gave NaN, any colour)
         fine = (drawn & (reach <= 1.5 + delta)) | (left_out & (beside | (reach >= 0.5 - delta) | (ends <= 0.5 + delta))
-                                                    & ((candidate <= steps) | (behind <= steps) | curve_shifted | under_shapes))
+                                                    & ((candidate <= steps) | (behind <= steps) | curve_shifted | under_shapes
+                                                       | evidence.undefined[pixels]))
         # the test's line pixel where the reference shows another shape: drawn over it, or not
         fine |= mine & b_line & (reach <= 1.5 + delta)
         ok |= fine

@@ -14,7 +14,7 @@ from glpipe.compare import compare
 from glpipe.errors import SceneError
 from glpipe.scene import Camera, parse_scene
 from glpipe.tolerances import DEFAULT
-from conftest import run_cli, scene_from
+from conftest import ROOT, run_cli, scene_from
 
 
 # --- the skybox with far / near >= 1e8 ---------------------------------------------------------------
@@ -235,3 +235,20 @@ params = { size = [3.0, 3.0] }
         warnings.simplefilter("error")
         c = glpipe.render(scene, backend="cpu")
     assert compare(c, gpu.render(scene), DEFAULT).passed
+
+
+def test_a_dynamic_cube_maps_face_camera_keeps_its_near_plane_at_a_thousandth(gpu):
+    """Found by the fuzzer: near = 1e-9 and a plane through a mirror's centre. The face cameras
+    see it edge-on; with w ~ 1e-9 at the clipped vertices, float32 left the CPU drawing 7,730
+    pixels of it in one face and the GPU none. The faces now see from 1e-3 on (the frame keeps
+    its own near plane), and both backends agree within the spec."""
+    from glpipe.compare import compare
+    from glpipe.environment import FACE_NEAR_MIN, face_scenes
+    from glpipe.validate import spec_reference, subpixel_bits
+
+    scene = glpipe.load_scene(ROOT / "tests" / "fuzz_found" / "edge_on_near.toml")
+    assert scene.camera.near == 1e-9
+    assert all(face.camera.near == FACE_NEAR_MIN for face in face_scenes(scene, 1))
+    tested = gpu.render(scene)
+    reference, spec = spec_reference(scene, tested, subpixel_bits())
+    assert compare(reference, tested, spec=spec).passed

@@ -328,7 +328,7 @@ def test_readme_key_tables_are_current():
     for name in keys.SECTIONS:
         assert f"<!-- keys:{name} -->" in text
     # the generated tables do show the table's contents
-    assert "| `solid_scale` | float | `4.0` | > 0 |" in text
+    assert "| `solid_scale` | float | `4.0` | in (0, 10000) |" in text
     assert "| `radius` | integer | `1` | in [0, 32768] | circle |" in text
 
 

@@ -296,7 +296,8 @@ def _without(evidence, name):
                                                ("mirror_corner", ["mirror_corners"], None),
                                                ("curve_over_line", ["below_shapes"], "curve"),
                                                ("polygon_edge_border", ["surfaces"], None),
-                                               ("partition_boundary", ["curve_color"], "line")])
+                                               ("partition_boundary", ["curve_color"], "line"),
+                                               ("line_over_undefined", ["undefined"], "line")])
 def test_scenes_the_fuzzer_found_pass_by_their_latitude_and_fail_without_it(gpu, name, hooks, stage):
     """Each scene failed spec mode on llvmpipe until its latitude was added: a bump map over
     zero-area texture coordinates normalizes a zero vector (undefined, any colour); a curve left
@@ -311,7 +312,8 @@ def test_scenes_the_fuzzer_found_pass_by_their_latitude_and_fail_without_it(gpu,
     mirror's lookup into a tiny dynamic cube map takes the implementation's corner texel; a circle
     left out over a parametric curve left out shows the sphere below both; a polygon covers a
     band pixel at the image border where no neighbour in the reference shows it; two lines left
-    out over a partition show its boundary a pixel over."""
+    out over a partition show its boundary a pixel over; a line left out over a surface whose
+    shader gave NaN shows the GPU's value of it."""
     from glpipe.validate import spec_reference, subpixel_bits
 
     scene = glpipe.load_scene(FOUND / f"{name}.toml")

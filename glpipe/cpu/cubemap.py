@@ -65,6 +65,13 @@ def _fetch(cube: CubeMap, face, i, j) -> np.ndarray:
     return cube.float_faces[face, j, i]
 
 
+def _floor_index(u: np.ndarray) -> np.ndarray:
+    """floor(u) as texel indices; a direction that is not a number (a zero normal reflected)
+    gives a garbage index, and its NaN weights make the lookup NaN: undefined, as GLSL leaves it."""
+    with np.errstate(invalid="ignore"):
+        return np.floor(u).astype(np.int64)
+
+
 def sample_cube(cube: CubeMap, r: np.ndarray) -> np.ndarray:
     """GLSL texture(samplerCube, r) with GL_LINEAR filtering: (n, 4) float32."""
     r = r.astype(F32)
@@ -74,8 +81,7 @@ def sample_cube(cube: CubeMap, r: np.ndarray) -> np.ndarray:
     t = (tc / ma + F32(1)) * F32(0.5)
     u = s * F32(size) - F32(0.5)
     v = t * F32(size) - F32(0.5)
-    i0 = np.floor(u).astype(np.int64)
-    j0 = np.floor(v).astype(np.int64)
+    i0, j0 = _floor_index(u), _floor_index(v)
     a = (u - i0).astype(F32)[:, None]
     b = (v - j0).astype(F32)[:, None]
     t00, t10 = _fetch(cube, face, i0, j0), _fetch(cube, face, i0 + 1, j0)
@@ -93,7 +99,7 @@ def sample_cube_corner_range(cube: CubeMap, r: np.ndarray) -> tuple[np.ndarray, 
     size = cube.size
     u = (sc / ma + F32(1)) * F32(0.5) * F32(size) - F32(0.5)
     v = (tc / ma + F32(1)) * F32(0.5) * F32(size) - F32(0.5)
-    i0, j0 = np.floor(u).astype(np.int64), np.floor(v).astype(np.int64)
+    i0, j0 = _floor_index(u), _floor_index(v)
     a, b = (u - i0).astype(F32)[:, None], (v - j0).astype(F32)[:, None]
     taps = [(i0, j0, (1 - a) * (1 - b)), (i0 + 1, j0, a * (1 - b)), (i0, j0 + 1, (1 - a) * b), (i0 + 1, j0 + 1, a * b)]
     texels = [_fetch(cube, face, i, j) for i, j, _ in taps]
