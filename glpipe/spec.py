@@ -78,6 +78,8 @@ class Evidence:
     curve_color: (H * W, 4) int16  the colour an implicit curve drew at the pixel, kept when a later
               shape covers it (-1: no curve there): where a curve sits a pixel over, a test may
               show it beside where the reference does, even under a line it leaves out
+    earlier_curves: list of ((q,) pixels, (q, 4) int16): an earlier curve's colour where a later curve
+              drew over it (curve_color keeps the last)
     curve_behind: (H * W, 4) int16  the colour before that curve drew there (-1: none): where the curve
               may be left out, under a line left out too
     below_shapes: (H * W, 4) int16  the colour before the first 2D shape drew there (-1: none): where
@@ -105,6 +107,7 @@ class Evidence:
     lookups: np.ndarray = None
     behind: np.ndarray = None
     curve_color: np.ndarray = None
+    earlier_curves: list = field(default_factory=list)
     curve_behind: np.ndarray = None
     below_shapes: np.ndarray = None
     clipped_curve: np.ndarray = None
@@ -381,6 +384,10 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
     # pixel over (its colour drawn within a pixel of here, even if a later shape covers it), what
     # lay behind that curve, or what lay below every shape (where lines cross, each left out)
     curve_shifted = _shows_beside(evidence.curve_color, h, w, ys, xs, b, steps)
+    for covered, colours in evidence.earlier_curves:
+        layer = np.full_like(evidence.curve_color, -1)
+        layer[covered] = colours
+        curve_shifted |= _shows_beside(layer, h, w, ys, xs, b, steps)
     under_shapes = _shows(evidence.curve_behind[pixels], b, steps) | _shows(evidence.below_shapes[pixels], b, steps)
     # 2D lines (see above): a drawn pixel within one unit of a diamond the segment passes through,
     # a left-out one with a line pixel of the test beside it (or not one the rule makes), showing

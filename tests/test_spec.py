@@ -282,6 +282,9 @@ def _without(evidence, name):
     """The evidence with one of its latitudes taken away."""
     old = getattr(evidence, name)
     # a layer of colours holds -1 where it has none; behind (uint8) is then transparent black
+    if isinstance(old, list):
+        setattr(evidence, name, [])
+        return
     setattr(evidence, name, None if callable(old) else (np.zeros_like(old) if old.dtype.kind in "bu" else np.full_like(old, -1)))
 
 
@@ -297,7 +300,8 @@ def _without(evidence, name):
                                                ("curve_over_line", ["below_shapes"], "curve"),
                                                ("polygon_edge_border", ["surfaces"], None),
                                                ("partition_boundary", ["curve_color"], "line"),
-                                               ("line_over_undefined", ["undefined"], "line")])
+                                               ("line_over_undefined", ["undefined"], "line"),
+                                               ("curve_under_curve", ["earlier_curves"], None)])
 def test_scenes_the_fuzzer_found_pass_by_their_latitude_and_fail_without_it(gpu, name, hooks, stage):
     """Each scene failed spec mode on llvmpipe until its latitude was added: a bump map over
     zero-area texture coordinates normalizes a zero vector (undefined, any colour); a curve left
@@ -313,7 +317,8 @@ def test_scenes_the_fuzzer_found_pass_by_their_latitude_and_fail_without_it(gpu,
     left out over a parametric curve left out shows the sphere below both; a polygon covers a
     band pixel at the image border where no neighbour in the reference shows it; two lines left
     out over a partition show its boundary a pixel over; a line left out over a surface whose
-    shader gave NaN shows the GPU's value of it."""
+    shader gave NaN shows the GPU's value of it; a circle a pixel over shows beside the reference's
+    circle pixel that a later curve covers."""
     from glpipe.validate import spec_reference, subpixel_bits
 
     scene = glpipe.load_scene(FOUND / f"{name}.toml")

@@ -155,6 +155,9 @@ class Witness:
             colour = float_to_unorm8(np.asarray(item.shape.color, np.float32))
             thin = pixels[(after[pixels] == colour).all(axis=1)]
         if drawn_as == CURVE:
+            covered = thin[(e.curve_color[thin] >= 0).all(axis=1)]
+            if len(covered):  # an earlier curve's pixels under this one: kept beside the layer
+                e.earlier_curves.append((covered, e.curve_color[covered].copy()))
             e.curve_color[thin] = after[thin]
             e.curve_behind[thin] = before[thin]
             if item.clip is not None and item.clip.window is not None and item.shape.type != "partition":
