@@ -438,6 +438,7 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
     near, edge_index, _ = nearest_segment(pixels, w, evidence.edges, width_px, pairs=True)
     band = np.zeros(len(pixels), bool)
     band[near] = True
+    band_of_line = band & line_pixels  # a line's pixel a 2D polygon's edge passes by
     band &= ~line_pixels & ~curve
     ok |= band & ((candidate <= slack) | in_range) & (~cov_b | depth_candidate)
     # a 2D polygon's pixel in the band left out shows what was under the polygon, even where all
@@ -458,6 +459,14 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
         match = valid & ((b[q] >= low) & (b[q] <= high)).all(axis=1) & (
             ~cov_b[q] | (np.abs(depths - zb[q]) <= depth_bound[q] + DEPTH_STEPS * 2.0 ** -24))
         ok[q[match]] = True
+    # a line's pixel in the band of a 2D polygon's edge: the polygon drawn over it may cover it
+    ask = band_of_line & ~ok
+    if ask.any() and evidence.surfaces is not None:
+        pick = ask[near]
+        q = near[pick]
+        colours, depths, valid = evidence.surfaces(pixels[q], edge_index[pick])
+        over = valid & np.isnan(depths) & (np.abs(colours.astype(np.int64) - b[q]).max(axis=1) <= slack[q])
+        ok[q[over]] = True
     # the alpha test: kept, the pixel shows the alpha-tested fragment; discarded, the surface of
     # a neighbour (what lies behind the cut-out), at the neighbour's depth or that extrapolated
     # by one more pixel
