@@ -384,10 +384,12 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
     # pixel over (its colour drawn within a pixel of here, even if a later shape covers it), what
     # lay behind that curve, or what lay below every shape (where lines cross, each left out)
     curve_shifted = _shows_beside(evidence.curve_color, h, w, ys, xs, b, steps)
+    curves_cross = np.zeros(len(pixels), bool)  # a curve drew here over an earlier one
     for covered, colours in evidence.earlier_curves:
         layer = np.full_like(evidence.curve_color, -1)
         layer[covered] = colours
         curve_shifted |= _shows_beside(layer, h, w, ys, xs, b, steps)
+        curves_cross |= np.isin(pixels, covered)
     under_shapes = _shows(evidence.curve_behind[pixels], b, steps) | _shows(evidence.below_shapes[pixels], b, steps)
     # 2D lines (see above): a drawn pixel within one unit of a diamond the segment passes through,
     # a left-out one with a line pixel of the test beside it (or not one the rule makes), showing
@@ -419,8 +421,10 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
     curve = (kind == CURVE) | (_neighbourhood(evidence.kind.reshape(h, w), ys, xs) == CURVE).any(axis=1)
     behind_curve = np.abs(evidence.behind[pixels].astype(np.int64) - b).max(axis=1) <= steps
     ok |= curve & ((candidate <= steps) | ((kind == CURVE) & behind_curve))  # or left out, showing what lies behind
-    # left out over a line that may leave the pixel out too: what lay below both
-    ok |= (kind == CURVE) & near_line & _shows(evidence.below_shapes[pixels], b, steps)
+    # left out over a line or a curve that may leave the pixel out too: what lay below both
+    ok |= (kind == CURVE) & (near_line | curves_cross) & _shows(evidence.below_shapes[pixels], b, steps)
+    # or another curve a pixel over (each curve may sit a pixel over), also one a later curve covers
+    ok |= (kind == CURVE) & curve_shifted
     # the curve a pixel over, beside where the reference drew it under a later shape: no shape
     # covers this pixel in the reference, so the test's curve pixel here stays in sight
     beside_covered = ~line_pixels & np.isin(kind, (BACKGROUND, MESH, SKY)) & curve_shifted

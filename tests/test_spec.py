@@ -302,7 +302,8 @@ def _without(evidence, name):
                                                ("partition_boundary", ["curve_color"], "line"),
                                                ("line_over_undefined", ["undefined"], "line"),
                                                ("curve_under_curve", ["earlier_curves"], None),
-                                               ("line_under_polygon", ["surfaces"], "line")])
+                                               ("line_under_polygon", ["surfaces"], "line"),
+                                               ("curves_cross", ["below_shapes"], "curve")])
 def test_scenes_the_fuzzer_found_pass_by_their_latitude_and_fail_without_it(gpu, name, hooks, stage):
     """Each scene failed spec mode on llvmpipe until its latitude was added: a bump map over
     zero-area texture coordinates normalizes a zero vector (undefined, any colour); a curve left
@@ -319,7 +320,8 @@ def test_scenes_the_fuzzer_found_pass_by_their_latitude_and_fail_without_it(gpu,
     band pixel at the image border where no neighbour in the reference shows it; two lines left
     out over a partition show its boundary a pixel over; a line left out over a surface whose
     shader gave NaN shows the GPU's value of it; a circle a pixel over shows beside the reference's
-    circle pixel that a later curve covers; a later polygon covers a line's pixel in its edge band."""
+    circle pixel that a later curve covers; a later polygon covers a line's pixel in its edge band;
+    where two circles cross, the GPU leaves both out."""
     from glpipe.validate import spec_reference, subpixel_bits
 
     scene = glpipe.load_scene(FOUND / f"{name}.toml")
