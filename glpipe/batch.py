@@ -12,11 +12,13 @@ construction; only where it runs differs:
                    survive ``fork()``); one scene at a time per worker, so a worker that dies is
                    known to have died on that scene
 ``run_dask``       a ``dask.distributed`` cluster (``"local"`` starts a LocalCluster); the scene
-                   file and its assets travel with the task as bytes (:class:`SceneBundle`)
+                   file and its assets travel with the task as bytes (:class:`SceneBundle`), and
+                   a worker writes each distinct set of asset files once (:class:`AssetFolders`);
+                   on the LocalCluster a task carries up to CHUNK scenes
 
 Nothing is lost: a scene whose worker dies is run again on another worker; a scene on which
-workers die ``ATTEMPTS`` times is that scene's error (:func:`crashed_outcome`), and the batch
-goes on. A Python exception inside a job stops the batch as it does in a serial run: the
+workers die ``ATTEMPTS`` times is that scene's error (:func:`crashed_outcome`; a death in a
+task of several scenes counts for each of them), and the batch goes on. A Python exception inside a job stops the batch as it does in a serial run: the
 error of the first such scene (in the given order) is raised in the caller.
 """
 from __future__ import annotations
@@ -40,13 +42,15 @@ ATTEMPTS = 2
 class SceneBundle:
     """A scene file and the files it refers to, as bytes, so a worker needs no shared file system.
 
-    scene : the scene file's path relative to the bundle's root
-    files : (relative path, contents) of the scene file and every asset (meshes, textures,
-            volumes, the faces of a cube-map folder)
+    scene  : the scene file's path relative to the bundle's root
+    files  : (relative path, contents) of the scene file and every asset (meshes, textures,
+             volumes, the faces of a cube-map folder)
+    origin : the root where the bundle was made, to move a Scene loaded there (relocated)
     """
 
     scene: str
     files: tuple[tuple[str, bytes], ...]
+    origin: str = ""
 
     def unpack(self, folder) -> Path:
         """Write the files under ``folder``; returns the scene file's path there."""
@@ -56,6 +60,15 @@ class SceneBundle:
             target.parent.mkdir(parents=True, exist_ok=True)
             target.write_bytes(data)
         return folder / self.scene
+
+    def assets_digest(self) -> str:
+        """A hash of the asset files (every file but the scene's): their paths and bytes."""
+        digest = hashlib.sha256()
+        for relative, data in sorted(self.files):
+            if relative != self.scene:
+                digest.update(b"%d:%s\0%d:" % (len(relative), relative.encode(), len(data)))
+                digest.update(data)
+        return digest.hexdigest()[:32]
 
 
 @dataclass(frozen=True)
@@ -84,12 +97,14 @@ class SceneJob:
     text: bytes | None = None
 
     def shipped(self) -> "SceneJob":
-        """This job with its scene as a bundle of bytes, for a worker without this file system."""
+        """This job with its scene's files as a bundle of bytes, for a worker without this file
+        system; the loaded Scene goes along, so that the worker need not parse it again (as a
+        worker process of run_processes, it takes it as it is, its files moved: relocated)."""
         import dataclasses
 
         if self.bundle is not None:
             return self
-        return dataclasses.replace(self, scene=None, text=None, bundle=bundle_scene(self.scene, self.text))
+        return dataclasses.replace(self, text=None, bundle=bundle_scene(self.scene, self.text))
 
 
 @dataclass
@@ -121,14 +136,117 @@ class Rendered:
 # The job
 
 
-def job_scene(job: SceneJob, folder=None):
-    """The job's Scene at its render size; a bundle is unpacked into ``folder`` first."""
-    scene = job.scene
-    if scene is None:
-        from .scene import load_scene
+def job_scene(job: SceneJob):
+    """The job's Scene at its render size; a bundle's assets are unpacked first (ASSET_FOLDERS),
+    and the Scene that came with it is moved there, or else parsed there from the bundle."""
+    scene, bundle = job.scene, job.bundle
+    if bundle is not None:
+        folder = ASSET_FOLDERS.folder(bundle)
+        if scene is not None and bundle.origin:
+            import dataclasses
 
-        scene = load_scene(job.bundle.unpack(folder))
+            # its path too: where the scene file lies in the bundle, as given or not
+            scene = dataclasses.replace(relocated(scene, Path(bundle.origin), folder), path=folder / bundle.scene)
+        else:
+            from .scene import parse_scene
+
+            # from the bytes it carried: several scenes of the same name may share the folder
+            scene = parse_scene(dict(bundle.files)[bundle.scene].decode("utf-8"), folder / bundle.scene)
     return scene.with_size(job.size) if job.size else scene
+
+
+def relocated(value, origin: Path, folder: Path):
+    """``value`` (a Scene or a part of it) with every path under ``origin`` moved under
+    ``folder``: the same scene, its files where a bundle was unpacked. Parts without such a
+    path are kept as they are (not copied)."""
+    import dataclasses
+
+    if isinstance(value, Path):
+        return folder / value.relative_to(origin) if value.is_relative_to(origin) else value
+    if isinstance(value, tuple):
+        moved = tuple(relocated(item, origin, folder) for item in value)
+        return value if all(a is b for a, b in zip(moved, value)) else moved
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        changes = {}
+        for f in dataclasses.fields(value):
+            item = getattr(value, f.name)
+            moved = relocated(item, origin, folder)
+            if moved is not item:
+                changes[f.name] = moved
+        return dataclasses.replace(value, **changes) if changes else value
+    return value
+
+
+class AssetFolders:
+    """Where a process unpacks the assets of the bundles it runs: one folder per distinct set
+    of asset files, named by their content hash (SceneBundle.assets_digest) and written once.
+
+    Scenes that name the same files (the scenes of a suite, a sweep's variants) then name the
+    same paths in every task, so the loaders' caches (meshes, textures, volumes, cube maps, keyed
+    by path) parse each file once per worker instead of once per task; a file with other bytes
+    is another folder, read anew. The folders live under the Dask worker's own scratch folder
+    (which Dask removes, even after a crash) or a temporary folder removed at exit; past
+    ``keep`` of them the least recently used is removed (a render still reading one would need
+    as many newer asset sets to start meanwhile: as many worker threads)."""
+
+    def __init__(self, keep: int = 64):
+        import threading
+
+        self.keep = keep
+        self._root: Path | None = None
+        self._folders: dict[str, Path] = {}  # digest -> folder, least recently used first
+        self._lock = threading.Lock()  # a Dask worker may run several tasks at once
+
+    def folder(self, bundle: SceneBundle) -> Path:
+        digest = bundle.assets_digest()
+        with self._lock:
+            folder = self._folders.pop(digest, None)
+            if folder is None:
+                folder = self._root_folder() / digest
+                if folder.exists():  # not one of ours (a root found again): written anew
+                    import shutil
+
+                    shutil.rmtree(folder, ignore_errors=True)
+                partial = folder.with_name(digest + ".partial")
+                for relative, data in bundle.files:
+                    if relative != bundle.scene:  # the scene itself is parsed from the bundle's bytes
+                        target = partial / relative
+                        target.parent.mkdir(parents=True, exist_ok=True)
+                        target.write_bytes(data)
+                partial.mkdir(parents=True, exist_ok=True)  # a scene with no assets
+                partial.rename(folder)
+            self._folders[digest] = folder
+            while len(self._folders) > self.keep:
+                import shutil
+
+                shutil.rmtree(self._folders.pop(next(iter(self._folders))), ignore_errors=True)
+        return folder
+
+    def _root_folder(self) -> Path:
+        if self._root is None or not self._root.is_dir():
+            import sys
+            import tempfile
+
+            root = None
+            if "distributed" in sys.modules:  # in a Dask worker: its scratch folder
+                try:
+                    from distributed import get_worker
+
+                    root = Path(get_worker().local_directory) / "glpipe-assets"
+                    root.mkdir(exist_ok=True)
+                except (ValueError, AttributeError, OSError):
+                    root = None
+            if root is None:
+                import atexit
+                import shutil
+
+                root = Path(tempfile.mkdtemp(prefix="glpipe-assets-"))
+                atexit.register(shutil.rmtree, root, True)
+            self._root = root
+        return self._root
+
+
+ASSET_FOLDERS = AssetFolders()
 
 
 def render_pair(job: SceneJob, scene) -> Rendered:
@@ -182,15 +300,7 @@ def finish(job: SceneJob, rendered: Rendered) -> SceneOutcome:
 
 def run_job(job: SceneJob) -> SceneOutcome:
     """The whole job in the calling thread: what a worker process or a Dask task runs."""
-    if job.bundle is None:
-        return finish(job, render_pair(job, job_scene(job)))
-    import tempfile
-
-    with tempfile.TemporaryDirectory(prefix="glpipe-task-") as folder:
-        scene = job_scene(job, folder)
-        # the assets are read while rendering (textures, meshes): the folder lives until then
-        rendered = render_pair(job, scene)
-    return finish(job, rendered)
+    return finish(job, render_pair(job, job_scene(job)))
 
 
 def crashed_outcome(job: SceneJob, how: str) -> SceneOutcome:
@@ -270,7 +380,7 @@ def bundle_scene(scene, text: bytes | None = None) -> SceneBundle:
     root = Path(os.path.commonpath([path.parent, *(p.parent for p in assets)]))
     files = [(path.relative_to(root).as_posix(), text)]
     files += [(p.relative_to(root).as_posix(), p.read_bytes()) for p in assets if p != path]
-    return SceneBundle(path.relative_to(root).as_posix(), tuple(files))
+    return SceneBundle(path.relative_to(root).as_posix(), tuple(files), str(root))
 
 
 def job_key(job: SceneJob) -> str:
@@ -319,9 +429,7 @@ class _RemoteTraceback(Exception):
 def _worker_main(conn, environment: dict) -> None:
     """A worker process: take a job, send back ("ok", outcome) or ("error", exception, traceback
     text), until told to stop (None) or the parent goes away."""
-    import pickle
     import signal
-    import traceback
 
     for key, value in environment.items():
         os.environ.setdefault(key, value)
@@ -336,16 +444,32 @@ def _worker_main(conn, environment: dict) -> None:
         try:
             message = ("ok", run_job(job))
         except Exception as exc:  # sent to the parent, which raises it as a serial run would
-            text = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
-            try:
-                pickle.dumps(exc)
-            except Exception:  # noqa: BLE001  an exception that cannot travel: its text does
-                exc = RuntimeError(f"{type(exc).__name__}: {exc}")
-            message = ("error", exc, text)
+            message = _error_message(exc)
         try:
             conn.send(message)
         except (EOFError, OSError):
             return
+
+
+def _error_message(exc: Exception) -> tuple:
+    """("error", exception, traceback text) of a job's exception, to be raised by the caller
+    (_raised); an exception that cannot be pickled travels as a RuntimeError of its text."""
+    import pickle
+    import traceback
+
+    text = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+    try:
+        pickle.dumps(exc)
+    except Exception:  # noqa: BLE001  an exception that cannot travel: its text does
+        exc = RuntimeError(f"{type(exc).__name__}: {exc}")
+    return ("error", exc, text)
+
+
+def _raised(message: tuple, job: SceneJob, where: str) -> BaseException:
+    """The exception of an _error_message, its traceback there chained as its cause."""
+    exc, text = message[1], message[2]
+    exc.__cause__ = _RemoteTraceback(f"\n(in {where} for {job.name})\n{text}")
+    return exc
 
 
 def worker_environment(workers: int) -> dict:
@@ -455,9 +579,7 @@ def run_processes(jobs: Iterable[SceneJob], workers: int, on_result: Callable[[S
                     if message[0] == "ok":
                         on_result(message[1])
                     else:
-                        exc, text = message[1], message[2]
-                        exc.__cause__ = _RemoteTraceback(f"\n(in worker process for {job.name})\n{text}")
-                        errors[job.index] = exc
+                        errors[job.index] = _raised(message, job, "worker process")
                     continue
                 # the worker died on ``job``: run it again elsewhere, or report it as the scene's error
                 worker.process.join()
@@ -507,18 +629,27 @@ def dask_client(address: str, workers: int):
         # large numpy temporary is then mapped and unmapped anew (the CPU reference 1.5x slower)
         environ.pop("MALLOC_TRIM_THRESHOLD_", None)
         dask.config.set({
-            # a scene that kills ATTEMPTS workers is that scene's error (the scheduler's own count)
-            "distributed.scheduler.allowed-failures": ATTEMPTS - 1,
+            # a task whose worker dies fails at once (KilledWorker): run_dask counts the deaths of
+            # each scene, as run_processes does, since a task may carry several scenes
+            "distributed.scheduler.allowed-failures": 0,
             # the scheduler hands a worker its next scene only when its thread is free (queued
             # "root-ish" tasks): no scene waits on a worker that another scene may kill
             "distributed.scheduler.worker-saturation": 1.0,
             "distributed.nanny.pre-spawn-environ": environ,
+            # what an idle cluster spends beside the scenes, on the cores the scenes need (5% of a
+            # core in this process, 3% in each worker): the profiler sampling every thread 100
+            # times a second, the event loops' 20 ms ticks (they only watch for a blocked loop)
+            # and the system monitor; work stealing has nothing to steal from queued tasks
+            "distributed.worker.profile.enabled": False,
+            "distributed.admin.tick.interval": "1s",
+            "distributed.admin.system-monitor.interval": "2s",
+            "distributed.scheduler.work-stealing": False,
         })
         for attempt in range(2):  # a worker that starts too slowly on a busy machine: once more
             try:
                 cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                                    dashboard_address=None, silence_logs=logging.CRITICAL,
-                                                   env=worker_environment(workers))
+                                                   env=worker_environment(workers), preload=[__name__])
                 break
             except Exception as exc:  # noqa: BLE001  a machine that cannot start worker processes
                 if attempt:
@@ -532,57 +663,152 @@ def dask_client(address: str, workers: int):
                           f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
 
 
-def run_dask(jobs: Iterable[SceneJob], client, on_result: Callable[[SceneOutcome], None],
-             in_flight: int | None = None, local: bool = False) -> None:
-    """The jobs as tasks on a Dask cluster, at most ``in_flight`` submitted at a time.
+# the most scenes one task carries on dask_client's LocalCluster, and the most bytes of bundles:
+# each task costs the client, the scheduler and the worker some 10 ms of messages and a worker
+# an idle round trip to the scheduler between tasks, which a scene of a few tens of ms notices
+CHUNK = 8
+CHUNK_BYTES = 8 << 20
 
-    A worker that dies counts against every scene it held, so none may wait on a worker behind
-    the one it runs: on another cluster one task per worker thread is submitted at a time
-    (``in_flight`` by default); on dask_client's LocalCluster (``local``) the scheduler itself
-    holds the queue (worker-saturation 1.0, tasks of one group, more of them than twice the
-    threads) and hands each worker its next scene the moment its thread is free, so a scene's
-    result and the next scene's start do not wait for this client. The bundles of a thousand
-    scenes are never all in memory at once."""
+
+def dask_setup(worker) -> None:
+    """Dask's preload hook (dask_client's LocalCluster preloads this module): the worker's task
+    thread imports the renderers and makes its GL context while the cluster starts and the
+    client loads the scenes, so the first scene does not wait for them. ``dask worker --preload
+    glpipe.batch`` does the same on a cluster of your own."""
+    executor = worker.executors.get("default")
+    if executor is not None:
+        executor.submit(warm_up)
+
+
+def warm_up() -> None:
+    """Import what a job runs and make this thread's GL context (what a worker's first scene
+    would otherwise wait for); a failure is left to the first scene to report."""
+    try:
+        from .compare import compare  # noqa: F401
+        from .cpu.pipeline import render_scene  # noqa: F401
+        from .gpu.renderer import get_renderer
+        from .validate import spec_reference  # noqa: F401
+
+        get_renderer(None)
+    except Exception:  # noqa: BLE001  the scene that needs it reports it, with its name
+        pass
+
+
+def close_dask_client(client, local: bool) -> None:
+    """Close ``client``, and with ``local`` the LocalCluster dask_client started for it."""
+    cluster = client.cluster if local else None
+    client.close()
+    if cluster is not None:
+        cluster.close()
+
+
+def run_scenes(jobs: list[SceneJob]) -> list[tuple]:
+    """A Dask task's scenes in turn: ("ok", outcome) for each, up to the first that raises, which
+    gives ("error", exception, traceback text) (_error_message); the rest are not run."""
+    out = []
+    for job in jobs:
+        try:
+            out.append(("ok", run_job(job)))
+        except Exception as exc:  # raised by run_dask as a serial run would
+            out.append(_error_message(exc))
+            break
+    return out
+
+
+def run_dask(jobs: Iterable[SceneJob], client, on_result: Callable[[SceneOutcome], None],
+             local: bool = False, attempts: int = ATTEMPTS) -> None:
+    """The jobs as tasks on a Dask cluster; ``on_result`` is called in this thread as each
+    task's scenes finish.
+
+    A worker that dies counts against every task it held, so none may wait on a worker behind
+    the one it runs. On another cluster each task is one scene, one task per worker thread is
+    submitted at a time, and a scene whose worker dies is retried as often as that scheduler
+    allows (distributed.scheduler.allowed-failures), then that scene's error.
+
+    On dask_client's LocalCluster (``local``) the scheduler itself holds the queue (worker-
+    saturation 1.0, 2 x threads + 2 tasks of one group in flight, more than twice the threads)
+    and hands each worker its next task the moment its thread is free. A task carries up to
+    CHUNK scenes (fewer towards the end, so that the workers finish together). A task whose
+    worker dies fails at once; this function counts it as a death on each of its scenes and
+    runs them again one scene a task, so that a later death is known to be that scene's: a
+    scene on which workers die ``attempts`` times is that scene's error. The bundles of a
+    thousand scenes are never all in memory at once."""
     distributed = _distributed()
     from distributed.scheduler import KilledWorker
 
     queue = deque(jobs)
+    suspects: deque = deque()  # scenes of a task whose worker died: from now on one a task
     threads = max(1, sum(client.nthreads().values()))
-    queued = local and len(queue) > 2 * threads + 2  # enough scenes for the scheduler to queue them
-    if in_flight is None:
-        in_flight = 2 * threads + 2 if queued else threads
+    least = 2 * threads + 2  # the scheduler queues a group of more tasks than twice its threads
+    tries: dict[int, int] = {}
     errors: dict[int, BaseException] = {}
-    running: dict = {}
-    done = distributed.as_completed()
+    running: dict = {}  # key -> the jobs of that task
+    done = distributed.as_completed(with_results=True, raise_errors=False)
+
+    def next_task(count: int) -> list[SceneJob]:
+        if suspects:
+            return [suspects.popleft()]
+        if not local:
+            return [queue.popleft()]
+        task, size = [], 0
+        while queue and len(task) < count and (not task or size < CHUNK_BYTES):
+            task.append(queue.popleft().shipped())
+            size += sum(len(data) for _, data in task[-1].bundle.files)
+        return task
 
     def submit():
-        jobs = []
-        while queue and not errors and len(running) + len(jobs) < in_flight:
-            jobs.append(queue.popleft())
-        if not jobs:
+        # enough tasks for the scheduler to queue them, or else no more than there are threads
+        ahead = least if local and len(running) + len(queue) + len(suspects) >= least else threads
+        # scenes a task: a quarter of the scenes left per worker thread, at most CHUNK
+        count = max(1, min(CHUNK, len(queue) // (4 * threads)))
+        tasks = []
+        while (queue or suspects) and not errors and len(running) + len(tasks) < ahead:
+            tasks.append(next_task(count))
+        if not tasks:
             return
-        # one task group ("glpipe_scene"); the first window in one call, so that the scheduler
-        # sees the group's size at once and queues them all
-        keys = [f"glpipe_scene-{os.urandom(8).hex()}" for _ in jobs]
-        futures = client.map(run_job, [job.shipped() for job in jobs], key=keys, pure=False, retries=0)
-        for job, future in zip(jobs, futures):
-            running[future.key] = job
+        # one task group ("glpipe_scene"), the window in one call: the scheduler sees the
+        # group's size at once and queues them all
+        keys = [f"glpipe_scene-{os.urandom(8).hex()}" for _ in tasks]
+        if local:
+            futures = client.map(run_scenes, tasks, key=keys, pure=False, retries=0)
+        else:
+            futures = client.map(run_job, [task[0].shipped() for task in tasks], key=keys, pure=False, retries=0)
+        for task, future in zip(tasks, futures):
+            running[future.key] = task
             done.add(future)
 
+    def died(task: list[SceneJob]) -> None:
+        if not local:
+            on_result(crashed_outcome(task[0], "as often as the Dask scheduler allows "
+                                               "(distributed.scheduler.allowed-failures)"))
+            return
+        for job in task:
+            tries[job.index] = tries.get(job.index, 0) + 1
+            if tries[job.index] < attempts:
+                suspects.append(job)
+            else:
+                on_result(crashed_outcome(job, f"{tries[job.index]} times (its Dask worker was lost)"))
+
     submit()
-    for future in done:
-        job = running.pop(future.key)
-        submit()  # the next scene is on its way while this one's result comes back
-        outcome = None
-        try:
-            outcome = future.result()
-        except KilledWorker:
-            outcome = crashed_outcome(job, f"{ATTEMPTS} times (its Dask worker was lost)" if local else
-                                      "as often as the Dask scheduler allows (distributed.scheduler.allowed-failures)")
-        except Exception as exc:  # raised as a serial run would, once the scenes in flight are in
-            errors[job.index] = exc
-        future.release()
-        if outcome is not None:
-            on_result(outcome)
+    for finished in done.batches():
+        for future, result in finished:
+            task = running.pop(future.key)
+            # told by the result, not by future.status: a worker that dies now, holding this
+            # result, makes the scheduler compute it again (until it is released)
+            future.release()
+            if isinstance(result, BaseException):  # cancelled: the cluster went away
+                raise result
+            if isinstance(result, tuple):  # (type, exception, traceback): the task failed
+                if isinstance(result[1], KilledWorker):
+                    died(task)
+                else:  # raised as a serial run would, once the scenes in flight are in
+                    errors[task[0].index] = result[1].with_traceback(result[2])
+                continue
+            for job, message in zip(task, result if local else [("ok", result)]):
+                if message[0] == "ok":
+                    on_result(message[1])
+                else:
+                    errors[job.index] = _raised(message, job, "Dask worker")
+        submit()
     if errors:
         raise errors[min(errors)]

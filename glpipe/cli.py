@@ -317,14 +317,45 @@ def _write_json(path, data, outputs) -> None:
 def _compare(args) -> int:
     from .scene import load_scene
 
-    scenes = [load_scene(name) for name in args.scenes]  # every input checked before any work
-    return _compare_scenes(args, list(args.scenes), scenes)
+    with _dask_started(args) as dask:
+        scenes = [load_scene(name) for name in args.scenes]  # every input checked before any work
+        return _compare_scenes(args, list(args.scenes), scenes, dask=dask)
 
 
-def _compare_scenes(args, names: list[str], scenes: list, texts: list | None = None) -> int:
+@contextlib.contextmanager
+def _dask_started(args):
+    """With --dask (and scenes to compare): a future of the cluster's Client, started on a thread
+    at once, so that a LocalCluster's worker processes start while the scenes load; the client
+    (and the LocalCluster) are closed when the command is done. Without --dask: None."""
+    if not args.dask or not getattr(args, "compare", True):
+        yield None
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .batch import _distributed, close_dask_client, dask_client
+
+    # imported here, before the scenes load: the worker processes start only after it, and on
+    # another thread it would share the interpreter with the loading and take twice as long
+    _distributed()
+    starter = ThreadPoolExecutor(1, thread_name_prefix="glpipe-dask-start")
+    started = starter.submit(dask_client, args.dask, args.jobs or os.cpu_count() or 1)
+    starter.shutdown(wait=False)
+    try:
+        yield started
+    finally:
+        try:
+            client = started.result()
+        except Exception:  # noqa: BLE001  raised where the client was asked for, or the command failed first
+            client = None
+        if client is not None:
+            close_dask_client(client, local=args.dask == "local")
+
+
+def _compare_scenes(args, names: list[str], scenes: list, texts: list | None = None, dask=None) -> int:
     """Compare ``scenes`` (loaded already; ``names`` as given, ``texts`` the TOML of scenes that
-    are not files) serially, on --jobs worker processes or on a --dask cluster, then write the
-    pictures, --json, --junit and the --report; --jsonl is written as each scene finishes."""
+    are not files) serially, on --jobs worker processes or on a --dask cluster (``dask``: the
+    future of its Client, from _dask_started), then write the pictures, --json, --junit and the
+    --report; --jsonl is written as each scene finishes."""
     from .batch import SceneJob, job_key
     from .outputs import Outputs
     from .report import check_composite_size, thumb_names, write_junit, write_report
@@ -392,7 +423,7 @@ def _compare_scenes(args, names: list[str], scenes: list, texts: list | None = N
                     if bar.n == bar.total:
                         bar.refresh()  # the last count shown too (tqdm draws at most every 0.1 s)
 
-            _run_jobs(args, [job for job in jobs if job.index not in resumed], on_result)
+            _run_jobs(args, [job for job in jobs if job.index not in resumed], on_result, dask)
         finally:
             stream.close()
             if bar is not None:
@@ -428,22 +459,17 @@ def _compare_scenes(args, names: list[str], scenes: list, texts: list | None = N
     return 0 if passed else 1
 
 
-def _run_jobs(args, jobs: list, on_result) -> None:
-    """The jobs serially, on --jobs worker processes, or on the --dask cluster."""
+def _run_jobs(args, jobs: list, on_result, dask=None) -> None:
+    """The jobs serially, on --jobs worker processes, or on the --dask cluster (``dask``: the
+    future of its Client; _dask_started closes it)."""
     from .batch import run_dask, run_processes, run_serial
 
     workers = args.jobs or 1
     if args.dask:
-        from .batch import dask_client
-
-        client = dask_client(args.dask, args.jobs or os.cpu_count() or 1)
-        try:
-            run_dask(jobs, client, on_result, local=args.dask == "local")
-        finally:
-            cluster = client.cluster if args.dask == "local" else None
-            client.close()
-            if cluster is not None:
-                cluster.close()
+        if dask is None:
+            with _dask_started(args) as started:
+                return _run_jobs(args, jobs, on_result, started)
+        run_dask(jobs, dask.result(), on_result, local=args.dask == "local")
     elif workers > 1 and len(jobs) > 1:
         run_processes(jobs, workers, on_result)
     else:

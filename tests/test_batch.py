@@ -14,8 +14,9 @@ SIZE = ("--size", "24x24")
 
 # A sitecustomize (on PYTHONPATH for the subprocess and the workers it spawns): a scene whose
 # file stem starts with "crash" kills the worker process rendering it, every time; one starting
-# with "killonce" kills it the first time only (a marker file remembers); every scene rendered is
-# logged. The tests' way to kill a worker mid-run; glpipe itself has no hook for it.
+# with "killonce" kills it the first time only (a marker file remembers); one starting with
+# "raising" raises a SceneError; every scene rendered is logged. The tests' way to kill a worker
+# mid-run; glpipe itself has no hook for it.
 HOOK = """
 import os, signal
 import glpipe.batch as batch
@@ -28,6 +29,9 @@ def render_pair(job, scene):
         log.write(str(scene.path) + "\\n")
     if job.stem.startswith("crash"):
         os.kill(os.getpid(), signal.SIGKILL)
+    if job.stem.startswith("raising"):
+        from glpipe.errors import SceneError
+        raise SceneError(f"{job.name}: refused by the test hook")
     if job.stem.startswith("killonce"):
         marker = os.path.join(marks, job.stem)
         if not os.path.exists(marker):
@@ -48,10 +52,14 @@ def corpus(tmp_path_factory):
     (folder / "strict_torus.toml").write_text((SCENES / "blinn_torus.toml").read_text() + "\n[compare]\ndepth = 0.0\n")
     (folder / "killonce.toml").write_text((SCENES / "trefoil.toml").read_text())
     (folder / "crash.toml").write_text((SCENES / "phong_sphere.toml").read_text())
+    (folder / "raising.toml").write_text((SCENES / "phong_sphere.toml").read_text())
+    for pad in PADS:  # enough scenes for Dask tasks of several scenes
+        (folder / f"{pad}.toml").write_text((SCENES / "phong_sphere.toml").read_text())
     return folder
 
 
 NAMES = ["phong_sphere", "strict_torus", "textured_mesh", "killonce", "volume_box"]
+PADS = [f"pad{k:02d}" for k in range(10)]
 
 
 def hook_env(tmp_path):
@@ -139,25 +147,52 @@ def test_a_scene_that_crashes_its_worker_is_that_scenes_error(corpus, tmp_path):
 
 
 def test_dask_local_cluster_gives_the_serial_results_through_killed_and_crashed_workers(serial, corpus, tmp_path):
-    """A real LocalCluster of 2 worker processes: one worker killed mid-run (its scene is
-    run again elsewhere), one scene that kills every worker it reaches (that scene's error)."""
+    """A real LocalCluster of 2 worker processes, 16 scenes, the first tasks two scenes each:
+    one worker killed mid-task (its scenes are run again, one a task), one scene that kills
+    every worker it reaches (that scene's error, after two deaths: the one in a task of two
+    scenes counts for both, the one alone for it)."""
     env, marks = hook_env(tmp_path)
-    result, out = compare_run(corpus, tmp_path / "out", NAMES + ["crash"], "--dask", "local", "--jobs", "2", env=env)
+    # in the order of the tasks: [phong_sphere, killonce], [strict_torus, crash], [pad00, pad01], ...
+    names = ["phong_sphere", "killonce", "strict_torus", "crash", *PADS, "textured_mesh", "volume_box"]
+    result, out = compare_run(corpus, tmp_path / "out", names, "--dask", "local", "--jobs", "2", env=env)
     assert result.returncode == 3, result.stderr
     assert (marks / "killonce").exists()
     rendered = (marks / "rendered.log").read_text().split()
-    assert rendered.count("crash") == 2 and rendered.count("killonce") == 2
-    assert sorted(set(rendered)) == sorted(NAMES + ["crash"])
+    assert rendered.count("crash") == 2
+    # rendered in the task that died, then again alone (their task-mates' results were lost too);
+    # now and then a third time: a finished task whose result a dying worker still held is
+    # computed again by the scheduler until this client releases it (its result is not taken)
+    assert all(rendered.count(name) >= 2 for name in ("killonce", "phong_sphere", "strict_torus"))
+    assert rendered.index("strict_torus") < rendered.index("crash")  # in the task crash ended
+    assert sorted(set(rendered)) == sorted(names)
     # every task rendered the bundle it carried, unpacked on the worker, not the files here
     paths = (marks / "paths.log").read_text().splitlines()
-    assert len(paths) == len(rendered) and all("glpipe-task-" in p and str(corpus) not in p for p in paths)
+    assert len(paths) == len(rendered) and all("glpipe-assets" in p and str(corpus) not in p for p in paths)
     data = without_seconds(out / "m.json")
+    assert list(data["scenes"]) == [str(corpus / f"{n}.toml") for n in names]
     crashed = data["scenes"].pop(str(corpus / "crash.toml"))
     assert crashed["passed"] is False and "died on this scene 2 times" in crashed["error"]
+    pads = [data["scenes"].pop(str(corpus / f"{pad}.toml")) for pad in PADS]
+    want = without_seconds(serial[1] / "m.json")["scenes"]
+    assert pads == [want[str(corpus / "phong_sphere.toml")]] * len(PADS)
+    data["scenes"] = {name: data["scenes"][name] for name in want}  # the serial run's order
     (out / "m.json").write_text(json.dumps(data))
+    for folder in ("pictures", "report"):
+        for picture in (out / folder).glob("pad*"):
+            picture.unlink()
     assert_same_as_serial(serial, out)
     assert [l for l in result.stderr.splitlines() if l.startswith("glpipe:")] == \
         [f"glpipe: error: {corpus / 'crash.toml'}: {crashed['error']}"]
+
+
+def test_a_python_error_in_a_dask_task_stops_the_batch_as_in_one_process(corpus, tmp_path):
+    env, marks = hook_env(tmp_path)
+    names = ["phong_sphere", "raising", "volume_box"]
+    one, _ = compare_run(corpus, tmp_path / "one", names, env=env)
+    dask, _ = compare_run(corpus, tmp_path / "dask", names, "--dask", "local", "--jobs", "2", env=env)
+    assert one.returncode == dask.returncode == 2, dask.stderr
+    assert one.stderr.splitlines()[-1] == dask.stderr.splitlines()[-1] == \
+        f"glpipe: error: {corpus / 'raising.toml'}: refused by the test hook"
 
 
 def test_dask_at_an_address_runs_on_that_cluster(serial, corpus, tmp_path):
@@ -225,6 +260,57 @@ def test_a_bundle_carries_the_scene_and_its_assets(gl, corpus, tmp_path):
         shipped = run_job(job)
         local.metrics.pop("seconds"), shipped.metrics.pop("seconds")
         assert shipped.metrics == local.metrics and shipped.composite == local.composite, name
+
+
+def test_a_worker_unpacks_and_parses_the_same_asset_bytes_once(gl, tmp_path):
+    """A worker's bundles of the same files share one folder named by their content, so the
+    loaders' caches (keyed by path) parse each file once; a file with other bytes is another
+    folder, read anew: the changed texture renders changed, as the scene's own files do, whether
+    the worker parses the scene or takes the client's Scene moved to that folder."""
+    import numpy as np
+    from PIL import Image
+
+    from glpipe.batch import ASSET_FOLDERS, AssetFolders, SceneJob, bundle_scene, job_scene, run_job
+    from glpipe.scene import load_scene
+    from glpipe.textures import load_texture
+    from glpipe.tolerances import DEFAULT
+
+    folder = tmp_path / "suite"
+    shutil.copytree(SCENES / "assets", folder / "assets")
+    for name in ("bump_sphere", "bump_sphere_again"):
+        shutil.copy(SCENES / "bump_sphere.toml", folder / f"{name}.toml")
+    job = dict(index=0, tolerance=DEFAULT, mode="tolerance", size=(24, 24), composite=(".png",))
+
+    def shipped(name, where=folder):
+        scene = load_scene(where / f"{name}.toml")
+        return scene, SceneJob(**job, name=name, stem="s", bundle=bundle_scene(scene))
+
+    folders = AssetFolders()
+    first, again = shipped("bump_sphere")[1], shipped("bump_sphere_again")[1]
+    assert folders.folder(first.bundle) == folders.folder(again.bundle)  # the same bytes: one folder
+    before = run_job(first)
+    misses = load_texture.cache_info().misses
+    assert run_job(again).composite == before.composite
+    assert load_texture.cache_info().misses == misses  # its textures were parsed for the first already
+
+    # the same relative paths, other bytes (a copy: this process's own loaders cache by path too)
+    shutil.copytree(folder, tmp_path / "changed")
+    bricks = tmp_path / "changed" / "assets" / "bricks.png"
+    Image.fromarray(255 - np.asarray(Image.open(bricks).convert("RGB"))).save(bricks)
+    scene, changed = shipped("bump_sphere", tmp_path / "changed")
+    assert folders.folder(changed.bundle) != folders.folder(first.bundle)
+    shipped_outcome = run_job(changed)
+    local = run_job(SceneJob(**job, name="bump_sphere", stem="s", scene=scene))
+    assert load_texture.cache_info().misses > misses  # the new bytes were read
+    # SceneJob.shipped: the client's loaded Scene goes along, moved to where the files were unpacked
+    moved = SceneJob(**job, name="bump_sphere", stem="s", scene=scene).shipped()
+    texture = job_scene(moved).objects[0].material.texture
+    assert texture.is_relative_to(ASSET_FOLDERS.folder(moved.bundle)) and texture.read_bytes() == bricks.read_bytes()
+    moved_outcome = run_job(moved)
+    assert shipped_outcome.composite == local.composite == moved_outcome.composite != before.composite
+    for outcome in (shipped_outcome, local, moved_outcome):
+        outcome.metrics.pop("seconds")
+    assert shipped_outcome.metrics == local.metrics == moved_outcome.metrics
 
 
 def test_jsonl_junit_and_resume(corpus, tmp_path):
