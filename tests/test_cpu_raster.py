@@ -287,3 +287,47 @@ def test_large_triangles_row_spans_equal_every_pixel_tested():
     for k in range(3):
         tested &= A[:, k, None, None] * i + B[:, k, None, None] * j + C[:, k, None, None] >= 0
     assert spans.sum() > 50_000 and np.array_equal(spans, tested)
+
+
+@pytest.mark.parametrize("perspective", [True, False])
+@pytest.mark.parametrize("cull", [False, True])
+def test_indexed_triangles_equal_their_corners_unrolled(perspective, cull):
+    """The pipeline keeps triangles as indices of shared vertices up to triangle setup (clip
+    codes, the viewport transform, snapping and 1/w once per vertex); every stage gives what it
+    gives the same triangles with each corner a vertex of its own: kept triangles and their
+    order, new vertices of clipped ones, snapped positions, planes."""
+    from glpipe.cpu import clipping
+
+    rng = np.random.default_rng(31)
+    n, m = 300, 900
+    clip = np.zeros((n, 4), np.float32)
+    clip[:, :3] = rng.uniform(-1.6, 1.6, (n, 3))  # a third of them outside a plane or two
+    clip *= rng.uniform(0.3, 3.0, (n, 1)).astype(np.float32)
+    clip[:, 3] = np.abs(clip[:, 3]) + 0.2
+    clip[:5, 3] = -1.0     # behind the eye
+    clip[5:7, 0] = np.nan  # a triangle with a NaN vertex is dropped
+    varyings = rng.normal(0, 3, (n, 5)).astype(np.float32)
+    faces = rng.integers(0, n, (m, 3))
+    faces = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])]
+    with np.errstate(invalid="ignore"):
+        c_corner, v_corner, s_corner = clipping.clip_triangles(clip[faces], varyings[faces], perspective)
+    f_index, c_index, v_index, s_index = clipping.clip_indexed(faces, clip, varyings, perspective)
+    assert 0 < np.count_nonzero(np.diff(s_index) == 0) and len(s_index) < len(faces), "clipped and dropped ones"
+    assert np.array_equal(s_corner, s_index)
+    assert c_index[f_index].tobytes() == c_corner.tobytes() and v_index[f_index].tobytes() == v_corner.tobytes()
+    state = RasterState(cull_enabled=cull)
+    viewport = Viewport(0, 0, *SIZE)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        w_index = raster.viewport_transform(c_index, viewport)
+    w_corner = raster.viewport_transform(c_corner.reshape(-1, 4), viewport).reshape(-1, 3, 3)
+    by_corner, by_index = raster.setup_triangles(w_corner, state), raster.setup_indexed(w_index, f_index, state)
+    assert len(by_index) > 100
+    for name in ("X", "Y", "window", "corner", "index", "area2", "front"):
+        assert getattr(by_index, name).tobytes() == getattr(by_corner, name).tobytes(), name
+    kept = f_index[by_index.index]
+    planes_corner = interpolation.setup(by_corner.window, v_corner[by_corner.index], c_corner[by_corner.index, :, 3],
+                                        perspective)
+    planes_index = interpolation.setup_indexed(by_index.window, kept, v_index, c_index[:, 3], perspective)
+    assert planes_index.values.tobytes() == planes_corner.values.tobytes()
+    assert (planes_index.inv_w is None) == (not perspective)
+    assert planes_index.inv_w is None or planes_index.inv_w.tobytes() == planes_corner.inv_w.tobytes()

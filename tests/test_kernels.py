@@ -174,6 +174,69 @@ def test_interpolation_kernels_equal_numpy(numpy_only):
     assert raster.evaluate_planes(depth, tri, x, y).tobytes() == numpy_only(raster.evaluate_planes, depth, tri, x, y).tobytes()
 
 
+@pytest.mark.parametrize("front_face", ["ccw", "cw"])
+@pytest.mark.parametrize("cull", [None, "back", "front", "front_and_back"])
+def test_triangle_setup_and_plane_kernels_equal_numpy(front_face, cull, numpy_only):
+    """Triangle setup of shared vertices (snapped areas, facing, culling, the clockwise ones
+    turned) and the plane equations, with degenerate and NaN-valued triangles among them."""
+    from glpipe.cpu import raster
+    from glpipe.cpu.state import RasterState
+
+    rng = np.random.default_rng(18)
+    n = 500
+    window = np.concatenate([rng.uniform(-10, 80, (n, 2)), rng.uniform(0, 1, (n, 1))], axis=1).astype(np.float32)
+    window[:10, :2] = np.round(window[:10, :2])
+    faces = rng.integers(0, n, (3000, 3))
+    faces[:50, 2] = faces[:50, 1]  # zero area
+    faces[50:60] = [0, 1, 2]       # collinear after snapping? at least repeated
+    window[[0, 1, 2], :2] = [[5, 5], [6, 6], [7, 7]]
+    state = RasterState(front_face=front_face, cull_enabled=cull is not None, cull_face=cull or "back")
+    fast, slow = raster.setup_indexed(window, faces, state), numpy_only(raster.setup_indexed, window, faces, state)
+    assert 0 < len(fast) < len(faces) or cull == "front_and_back"
+    for name in ("X", "Y", "window", "corner", "index", "area2", "front"):
+        a, b = getattr(fast, name), getattr(slow, name)
+        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes(), name
+    if not len(fast):
+        return
+    values = _awkward_floats(rng, len(fast) * 3 * 5).reshape(-1, 3, 5)
+    for v in (values, fast.window[..., 2:3]):  # the depth plane reads a column of the window array
+        assert raster.planes(fast.window, v).tobytes() == numpy_only(raster.planes, fast.window, v).tobytes()
+
+
+def test_vertex_stage_kernels_equal_numpy(numpy_only):
+    """mat_vec, clipping's classification of triangles (with the polygons it then clips) and the
+    viewport transform: the numpy stages' bits, with NaN, infinite, zero-w and on-plane vertices."""
+    from glpipe.cpu import clipping, raster
+    from glpipe.cpu.programs import homogeneous, mat_vec
+    from glpipe.cpu.state import Viewport
+
+    rng = np.random.default_rng(19)
+    n = 4000
+    p = _awkward_floats(rng, 3 * n).reshape(n, 3)
+    matrix = rng.normal(0, 2, (4, 4)).astype(np.float32)
+    for m, v in ((matrix, homogeneous(p)), (matrix[:3], homogeneous(p)), (matrix[:3, :3], p),
+                 (matrix[:3, :3], homogeneous(p)[:, 1:])):  # the last: columns of a wider array
+        assert mat_vec(m, v).tobytes() == numpy_only(mat_vec, m, v).tobytes()
+    clip = rng.normal(0, 1.5, (n, 4)).astype(np.float32)
+    clip[::9, 0] = clip[::9, 3]      # on x = w
+    clip[::13, 2] = -clip[::13, 3]   # on z = -w
+    clip[::17, 3] = 0.0
+    clip[::101, 1] = np.nan
+    clip[::103, 2] = np.inf
+    faces = rng.integers(0, n, (6000, 3))
+    varyings = rng.normal(0, 1, (n, 3)).astype(np.float32)
+    for perspective in (True, False):
+        fast = clipping.clip_indexed(faces, clip, varyings, perspective)
+        slow = numpy_only(clipping.clip_indexed, faces, clip, varyings, perspective)
+        assert len(fast[0]) > 1000 and len(fast[1]) > n, "triangles kept and clipped"
+        assert all(a.dtype == b.dtype and a.tobytes() == b.tobytes() for a, b in zip(fast, slow))
+    viewport = Viewport(3, 5, 320, 240, 0.25, 0.75)
+    with np.errstate(all="ignore"):
+        fast = raster.viewport_transform(clip, viewport)
+        slow = numpy_only(raster.viewport_transform, clip, viewport)
+    assert fast.dtype == slow.dtype == np.float32 and fast.tobytes() == slow.tobytes()
+
+
 def test_view_volume_outcodes_equal_the_plane_distances(numpy_only):
     """clip_triangles' direct comparisons against the view volume give the bits of
     outcodes(), which sums plane_distances, on finite coordinates (on the planes too)."""
@@ -294,6 +357,24 @@ def test_numpy_power_is_the_same_for_an_element_in_any_array():
         assert all(np.power(s[i], n) == whole[i] for i in range(0, 500, 7))
 
 
+def test_numpy_power_is_zero_where_the_highlight_skips_it():
+    """shading._highlight leaves the highlight at 0 without the power for s <= zero_power_below(n):
+    numpy's float32 power gives +0 there (s^n <= 2^-160), for any shininess; and just above, the
+    power is still taken."""
+    from glpipe.cpu.shading import _highlight, zero_power_below
+
+    rng = np.random.default_rng(20)
+    for n in (0.0, 0.5, 1.0, 2.0, 7.5, 24.0, 32.0, 64.0, 128.0, 1000.0, 1e6):
+        floor = zero_power_below(n)
+        assert floor.dtype == np.float32 and 0 <= floor < 1
+        s = np.concatenate([rng.uniform(0, 1, 20000) * floor, [floor, np.nextafter(floor, np.float32(0))]])
+        s = s.astype(np.float32)
+        s = s[s > 0]
+        assert not np.power(s, np.float32(n)).any()
+        above = np.nextafter(floor, np.float32(1), dtype=np.float32)
+        assert _highlight(np.ones(2, np.float32), np.array([floor, above], np.float32), n)[1] == np.power(above, np.float32(n))
+
+
 @pytest.mark.parametrize("func", ["less", "lequal"])
 def test_winners_kernel_equals_numpy(func, numpy_only):
     from glpipe.cpu.fragment_ops import VisibilityBuffer
@@ -307,6 +388,98 @@ def test_winners_kernel_equals_numpy(func, numpy_only):
     fast, slow = vis.winners(), numpy_only(vis.winners)
     assert len(fast[0]) > 500
     assert all(a.dtype == b.dtype and np.array_equal(a, b) for a, b in zip(fast, slow))
+    # span by span (pipeline.resolve's tasks), the spans' winners make up the whole buffer's
+    for span in (slice(0, 1000), slice(1000, 1001), slice(5, 5), slice(3000, None)):
+        fast, slow = vis.winners(span), numpy_only(vis.winners, span)
+        assert all(a.dtype == b.dtype and np.array_equal(a, b) for a, b in zip(fast, slow))
+    spans = [vis.winners(slice(s, s + 700)) for s in range(0, 64 * 48, 700)]
+    assert all(np.array_equal(np.concatenate(parts), whole) for parts, whole in zip(zip(*spans), vis.winners()))
+    assert vis.depth.ndim == 0, "a uniform depth buffer is kept as one value"
+    drawn = np.full(64 * 48, 1 << 23, np.uint32)
+    drawn[-1] -= 1  # one pixel differs, in the last block of the uniformity test
+    assert VisibilityBuffer((64, 48), drawn, func).depth.ndim == 1
+    assert numpy_only(VisibilityBuffer, (64, 48), drawn, func).depth.ndim == 1
+
+
+@pytest.mark.parametrize("wrap", ["repeat", "clamp", "mirror"])
+@pytest.mark.parametrize("size,filter", [((8, 4), "mipmap"), ((7, 5), "linear")])
+def test_bump_kernel_equals_numpy(wrap, size, filter, numpy_only):
+    """programs.bumped's compiled twin (tangent frame, four height taps, the perturbed normal)
+    gives the numpy stages' bits, with NaN and zero tangents, coordinates far outside [0, 1]."""
+    from glpipe.cpu.programs import bumped
+    from glpipe.cpu.shading import normalize
+    from glpipe.cpu.texture import Sampler
+
+    rng = np.random.default_rng(14)
+    k = 5000
+    N = numpy_only(normalize, rng.normal(0, 1, (k, 3)).astype(np.float32))
+    tangent = rng.normal(0, 1, (k, 4)).astype(np.float32)
+    tangent[:, 3] = np.sign(tangent[:, 3])
+    tangent[:20, :3] = 0.0       # a tangent the normal cannot orthogonalise: NaN
+    tangent[20:30, 1] = np.nan
+    uv = (rng.random((k, 2)) * 3 - 1).astype(np.float32)
+    uv[30:40] = np.array([np.nan, np.inf, 1e20, 0.0], np.float32)[rng.integers(0, 4, (10, 2))]
+    texture = _texture(rng, *size)
+    u = type("Uniforms", (), {"bump_map": Sampler(texture, filter, wrap), "bump_scale": 4.0,
+                              "bump_texel": (1.0 / np.array(size, np.float32)).astype(np.float32)})()
+    fast = bumped(N, tangent, uv, u)
+    slow = numpy_only(bumped, N, tangent, uv, u)
+    assert np.isfinite(fast).sum() > 2 * k and not np.array_equal(fast, N)
+    assert fast.dtype == slow.dtype == np.float32 and fast.tobytes() == slow.tobytes()
+    # the varyings as the fragment shader hands them over: columns of one interpolated array
+    packed = np.concatenate([N, tangent, uv], axis=1)
+    strided = bumped(packed[:, :3], packed[:, 3:7], packed[:, 7:], u)
+    assert strided.tobytes() == slow.tobytes()
+
+
+def test_level_of_detail_kernel_on_tiny_and_huge_derivatives(numpy_only):
+    """The kernel reads log2 from a float32's bits; zero, subnormal and infinite rho^2 (tiny or
+    huge derivatives) go the frexp way: every lambda as the numpy stage's."""
+    from glpipe.cpu.texture import level_of_detail
+
+    rng = np.random.default_rng(15)
+    texture = _texture(rng, 8, 8)
+    n = 8000
+    dx = (rng.normal(0, 1, (n, 2)) * np.exp2(rng.uniform(-80, 70, (n, 1)))).astype(np.float32)
+    dy = (rng.normal(0, 1, (n, 2)) * np.exp2(rng.uniform(-80, 70, (n, 1)))).astype(np.float32)
+    dx[:40] = np.array([np.nan, np.inf, -np.inf, 0.0, -0.0, 1e-45], np.float32)[rng.integers(0, 6, (40, 2))]
+    dy[:20] = 0.0
+    lod = level_of_detail(texture, dx, dy)
+    assert np.isneginf(lod).any() and np.isposinf(lod).any()
+    assert ((lod > -75) & (lod < -63)).sum() > 50, "subnormal rho^2: lambda = log2(rho) in [-74.5, -63)"
+    assert lod.tobytes() == numpy_only(level_of_detail, texture, dx, dy).tobytes()
+
+
+def test_pixel_coordinates_kernel_equals_divmod(numpy_only):
+    """Flat pixel indices back to (x, y): ascending (rows in turn, rows skipped, a row's end and
+    the next row's start), descending and shuffled."""
+    from glpipe.cpu.raster import pixel_coordinates
+
+    rng = np.random.default_rng(16)
+    width = 37
+    ascending = np.unique(np.concatenate([rng.integers(0, width * 50, 900), [0, width - 1, width, 5 * width - 1,
+                                                                             5 * width, 40 * width]]))
+    for pixel in (ascending, ascending[::-1], rng.permutation(ascending), ascending[:1], ascending[:0]):
+        fast, slow = pixel_coordinates(pixel, width), numpy_only(pixel_coordinates, pixel, width)
+        assert all(a.dtype == b.dtype and np.array_equal(a, b) for a, b in zip(fast, slow))
+        assert np.array_equal(fast[1] * width + fast[0], pixel)
+
+
+def test_color_write_kernel_equals_numpy(numpy_only):
+    from glpipe.cpu.fragment_ops import write_color
+
+    rng = np.random.default_rng(17)
+    k = 3000
+    rgba = np.concatenate([_awkward_floats(rng, 4 * k - 1024), (np.arange(1024, dtype=np.float32) + 0.5) / 255])
+    rgba = rgba.reshape(k, 4)
+    pixel = rng.permutation(20000)[:k]
+    colors = []
+    for run in (write_color, lambda *a: numpy_only(write_color, *a)):
+        color = np.zeros((20000, 4), np.uint8)
+        run(color, pixel, rgba)
+        colors.append(color)
+    assert np.count_nonzero(colors[0]) > k
+    assert np.array_equal(*colors)
 
 
 def test_fragment_color_kernel_equals_numpy(numpy_only):

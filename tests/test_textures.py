@@ -306,19 +306,50 @@ def test_mesh_file_uvs_reach_the_texture(gpu):
     assert len(np.unique(covered // 32, axis=0)) > 20
 
 
-def test_shading_on_threads_in_chunks_equals_one_call(monkeypatch):
-    """Fragments are shaded in chunks on several threads (glpipe/cpu/workers.py); the image does
-    not depend on the chunk size or the number of threads."""
-    from glpipe.cpu import workers
+@pytest.mark.parametrize("name", ["bump_sphere", "primitives"])
+def test_shading_on_threads_in_chunks_equals_one_call(name, monkeypatch):
+    """Fragments are shaded in chunks, and the visibility buffer resolved in spans of pixels, on
+    several threads (glpipe/cpu/workers.py); the image does not depend on the chunk or span size
+    (a span may end inside a row) or the number of threads, with one draw or several."""
+    from glpipe.cpu import pipeline, workers
 
-    scene = glpipe.load_scene(SCENES / "bump_sphere.toml").with_size((96, 96))
+    scene = glpipe.load_scene(SCENES / f"{name}.toml").with_size((96, 96))
     monkeypatch.setenv("GLPIPE_THREADS", "1")
-    single = glpipe.render(scene, backend="cpu")
+    single = glpipe.render(scene, backend="cpu", ids=True)
     monkeypatch.setenv("GLPIPE_THREADS", "3")
     monkeypatch.setattr(workers, "CHUNK", 777)
-    chunked = glpipe.render(scene, backend="cpu")
-    assert np.count_nonzero(single.depth < 1) > 3000
+    monkeypatch.setattr(pipeline, "RESOLVE_PIXELS", 1000)
+    chunked = glpipe.render(scene, backend="cpu", ids=True)
+    drawn = len(np.unique(single.ids)) - 1  # the objects seen (id 0: none)
+    assert np.count_nonzero(single.depth < 1) > 1500 and drawn >= (1 if name == "bump_sphere" else 3)
     assert np.array_equal(single.color, chunked.color) and np.array_equal(single.depth, chunked.depth)
+    assert np.array_equal(single.ids, chunked.ids)
+
+
+def test_chunks_on_threads_come_back_in_order_and_errors_reach_the_caller(monkeypatch):
+    """workers.run_chunks: every chunk once, results in chunk order, the calling thread working
+    beside the pool; an error in any chunk (the caller's or a worker's) is raised to the caller."""
+    import threading
+
+    from glpipe.cpu import workers
+
+    monkeypatch.setenv("GLPIPE_THREADS", "3")
+    seen = []
+
+    def rows(r):
+        seen.append((r.start, threading.current_thread().name))
+        return list(range(r.start, r.stop))
+
+    chunks = workers.run_chunks(rows, 1000, 7)
+    assert [v for c in chunks for v in c] == list(range(1000)) and len(seen) == len(chunks) == 143
+    assert any(not name.startswith("glpipe-cpu") for _, name in seen), "the caller takes chunks too"
+    for bad in (0, 500, 993):
+        def failing(r, bad=bad):
+            if r.start <= bad < r.stop:
+                raise ValueError(bad)
+            return r.start
+        with pytest.raises(ValueError):
+            workers.run_chunks(failing, 1000, 7)
 
 
 def test_fast_log2_is_piecewise_linear_between_powers_of_two():

@@ -31,6 +31,67 @@ jit = njit(cache=True, nogil=True, error_model="numpy")
 helper = njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 
+# --- vertex processing (programs.mat_vec), clipping's outcodes, the viewport transform ------------
+@jit
+def mat_vec(m, v):
+    """programs.mat_vec: GLSL ``M * v`` for (r, c) float32 M and (n, c) float32 v -> (n, r),
+    each row summed left to right: ((m0 x + m1 y) + m2 z) + m3 w."""
+    n, r, c = v.shape[0], m.shape[0], m.shape[1]
+    out = np.empty((n, r), dtype=np.float32)
+    for i in range(n):
+        for row in range(r):
+            acc = v[i, 0] * m[row, 0]
+            for col in range(1, c):
+                acc = acc + v[i, col] * m[row, col]
+            out[i, row] = acc
+    return out
+
+
+@jit
+def classify_triangles(faces, clip):
+    """clipping.clip_indexed's test of (m, 3) triangles of (n, 4) float32 clip coordinates against
+    the view volume, from each vertex's outcode as _view_volume_outcodes computes it -> (accepted
+    (m,) bool: finite and wholly inside, straddling (s,) int64: finite, partly inside, all_or (m,)
+    int64: the planes its vertices are outside of). A vertex with a NaN or infinite coordinate
+    makes its triangle neither."""
+    n = len(clip)
+    codes = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        x, y, z, w = clip[i, 0], clip[i, 1], clip[i, 2], clip[i, 3]
+        if np.isfinite(x) and np.isfinite(y) and np.isfinite(z) and np.isfinite(w):
+            codes[i] = ((z + w < ZERO) | ((w - z < ZERO) << 1) | ((x + w < ZERO) << 2) | ((w - x < ZERO) << 3)
+                        | ((y + w < ZERO) << 4) | ((w - y < ZERO) << 5))
+        else:
+            codes[i] = -1
+    m = len(faces)
+    accepted = np.empty(m, dtype=np.bool_)
+    all_or = np.empty(m, dtype=np.int64)
+    straddling = np.empty(m, dtype=np.int64)
+    s = 0
+    for t in range(m):
+        a, b, c = codes[faces[t, 0]], codes[faces[t, 1]], codes[faces[t, 2]]
+        finite = a >= 0 and b >= 0 and c >= 0
+        all_or[t] = a | b | c if finite else 0
+        accepted[t] = finite and all_or[t] == 0
+        if finite and (a & b & c) == 0 and all_or[t] != 0:
+            straddling[s] = t
+            s += 1
+    return accepted, straddling[:s], all_or
+
+
+@jit
+def viewport_transform(clip, half, centre):
+    """raster.viewport_transform: (n, 4) float32 clip coordinates -> (n, 3) float32 window ones:
+    ndc = c * float32(1 / w), then ndc half + centre in float64, rounded once to float32."""
+    n = len(clip)
+    out = np.empty((n, 3), dtype=np.float32)
+    for i in range(n):
+        inv_w = ONE / clip[i, 3]
+        for c in range(3):
+            out[i, c] = F32(np.float64(clip[i, c] * inv_w) * np.float64(half[c]) + np.float64(centre[c]))
+    return out
+
+
 # --- interpolation (raster.evaluate_gathered, interpolation.Interpolants) ---------------------
 @helper
 def _plane(plane, t, c, xf, yf):
@@ -66,13 +127,18 @@ def evaluate_perspective(values, inv_w, triangle, x, y):
 @jit
 def quad_derivatives(values, inv_w, perspective, triangle, x, y):
     """Interpolants.quad_derivatives: the quad's first pixel subtracted from its x and y
-    neighbours, each on this fragment's triangle's planes -> ((k, c), (k, c))."""
+    neighbours, each on this fragment's triangle's planes -> ((k, c), (k, c)). A fragment of the
+    same triangle and quad as the one before it (its neighbour in a row) copies its derivatives."""
     k, c = len(triangle), values.shape[2]
     dx = np.empty((k, c), dtype=np.float32)
     dy = np.empty((k, c), dtype=np.float32)
     for i in range(k):
         t = triangle[i]
         x0, y0 = x[i] & ~1, y[i] & ~1
+        if i and t == triangle[i - 1] and x0 == x[i - 1] & ~1 and y0 == y[i - 1] & ~1:
+            for j in range(c):
+                dx[i, j], dy[i, j] = dx[i - 1, j], dy[i - 1, j]
+            continue
         xa, ya, xb = F32(x0), F32(y0), F32(x0 + 1)
         yb = F32(y0 + 1)
         wa = wx = wy = ONE
@@ -104,13 +170,17 @@ def _max0(v):
 
 
 @jit
-def light_terms(P, N, eye, vectors, count, attenuation, coefficients, blinn, seed, inverse_square, gl):
-    """shading.illuminate up to the highlight's power: per light p and point i, N.L, the
-    specular cosine s (R.V, or N.H for Blinn) and the attenuation, each (count, k) float32."""
+def light_terms(P, N, eye, vectors, count, attenuation, coefficients, blinn, seed, inverse_square, gl, zero_below):
+    """shading.illuminate up to the highlight's power: per light p and point i, N.L and the
+    attenuation, each (count, k) float32, and where the highlight is lit (N.L > 0 and s above
+    ``zero_below``, shading._highlight's test): the flat indices p k + i and the specular cosine
+    s there (R.V, or N.H for Blinn), for numpy to raise to the shininess."""
     k = len(P)
     n_dot_l = np.empty((count, k), dtype=np.float32)
-    cosine = np.empty((count, k), dtype=np.float32)
     att = np.empty((count, k), dtype=np.float32)
+    lit = np.empty(count * k, dtype=np.int64)
+    lit_cosine = np.empty(count * k, dtype=np.float32)
+    n = 0
     kc, kl, kq = coefficients[0], coefficients[1], coefficients[2]
     for i in range(k):
         e0, e1, e2 = eye[0] - P[i, 0], eye[1] - P[i, 1], eye[2] - P[i, 2]
@@ -135,34 +205,49 @@ def light_terms(P, N, eye, vectors, count, attenuation, coefficients, blinn, see
                     a = ONE / ((kc + kl * d) + (kq * d) * d)
                 else:
                     a = ONE
-            n_dot_l[p, i] = _dot(n0, n1, n2, l0, l1, l2)
+            nl = _dot(n0, n1, n2, l0, l1, l2)
+            n_dot_l[p, i] = nl
             if blinn:
                 h0, h1, h2 = l0 + v0, l1 + v1, l2 + v2
                 rh = ONE / np.sqrt(_dot(h0, h1, h2, h0, h1, h2))
-                cosine[p, i] = _dot(n0, n1, n2, h0 * rh, h1 * rh, h2 * rh)
+                cosine = _dot(n0, n1, n2, h0 * rh, h1 * rh, h2 * rh)
             else:
                 # reflect(-L, N) = -L - 2 dot(N, -L) N
                 m0, m1, m2 = -l0, -l1, -l2
                 q = TWO * _dot(n0, n1, n2, m0, m1, m2)
-                cosine[p, i] = _dot(m0 - q * n0, m1 - q * n1, m2 - q * n2, v0, v1, v2)
+                cosine = _dot(m0 - q * n0, m1 - q * n1, m2 - q * n2, v0, v1, v2)
             att[p, i] = a
-    return n_dot_l, cosine, att
+            if nl > ZERO and cosine > zero_below:
+                lit[n], lit_cosine[n] = p * k + i, cosine
+                n += 1
+    return n_dot_l, att, lit[:n], lit_cosine[:n]
 
 
 @jit
-def light_sums(n_dot_l, highlight, att, ambient, diffuse_terms, specular_terms):
-    """shading.illuminate's sums over the lights: ((k, 3), (k, 3)) ambient + diffuse, specular."""
+def light_sums(n_dot_l, lit, lit_highlight, att, ambient, diffuse_terms, specular_terms):
+    """shading.illuminate's sums over the lights: ((k, 3), (k, 3)) ambient + diffuse, specular;
+    the highlight is ``lit_highlight`` at the flat indices ``lit`` of (count, k), 0 elsewhere."""
     count, k = n_dot_l.shape
+    highlight = np.zeros(count * k, dtype=np.float32)
+    for n in range(len(lit)):
+        highlight[lit[n]] = lit_highlight[n]
+    highlight = highlight.reshape((count, k))
     diffuse = np.empty((k, 3), dtype=np.float32)
     specular = np.empty((k, 3), dtype=np.float32)
     for i in range(k):
-        for c in range(3):
-            dsum, ssum = ambient[c], ZERO
-            for p in range(count):
-                dsum = dsum + att[p, i] * (diffuse_terms[p, c] * _max0(n_dot_l[p, i]))
-                ssum = ssum + att[p, i] * (specular_terms[p, c] * highlight[p, i])
-            diffuse[i, c] = dsum
-            specular[i, c] = ssum
+        # each channel's sum in the lights' order, as numpy adds them light by light
+        d0, d1, d2 = ambient[0], ambient[1], ambient[2]
+        s0 = s1 = s2 = ZERO
+        for p in range(count):
+            a, nl, h = att[p, i], _max0(n_dot_l[p, i]), highlight[p, i]
+            d0 = d0 + a * (diffuse_terms[p, 0] * nl)
+            d1 = d1 + a * (diffuse_terms[p, 1] * nl)
+            d2 = d2 + a * (diffuse_terms[p, 2] * nl)
+            s0 = s0 + a * (specular_terms[p, 0] * h)
+            s1 = s1 + a * (specular_terms[p, 1] * h)
+            s2 = s2 + a * (specular_terms[p, 2] * h)
+        diffuse[i, 0], diffuse[i, 1], diffuse[i, 2] = d0, d1, d2
+        specular[i, 0], specular[i, 1], specular[i, 2] = s0, s1, s2
     return diffuse, specular
 
 
@@ -191,9 +276,29 @@ def _lerp8(x, y, weight):
     return x + (((y - x) * weight + WEIGHT_HALF) >> WEIGHT_BITS)
 
 
+# A texel's four 8-bit channels in the four 16-bit lanes of one uint64 (texture.LevelTable.lanes),
+# so that one integer expression filters all four. With x, y < 256 and 0 <= a < 256, lerp8's
+# x + (((y - x) a + 128) >> 8) equals (x (256 - a) + y a + 128) >> 8 (x is a whole number, so
+# it moves inside the floor); that sum stays below 2^16, so no lane carries into the next.
+LANE_ROUND = np.uint64(0x0080_0080_0080_0080)
+LANE_LOW8 = np.uint64(0x00FF_00FF_00FF_00FF)
+
+
 @helper
-def _bilinear(texels, offset, width, height, width_f, height_f, power_of_two, lv, s, t, wrap, out, i):
-    # texture.bilinear8 of one point (s, t) on level lv, into out[i]
+def _lerp_lanes(x, y, weight):
+    # _lerp8 of each lane of x and y
+    a = np.uint64(weight)
+    return ((x * (np.uint64(WEIGHT_ONE) - a) + y * a + LANE_ROUND) >> np.uint64(WEIGHT_BITS)) & LANE_LOW8
+
+
+@helper
+def _lane(lanes, c):
+    return np.int32((lanes >> np.uint64(16 * c)) & np.uint64(0xFF))
+
+
+@helper
+def _bilinear(lanes, offset, width, height, width_f, height_f, power_of_two, lv, s, t, wrap):
+    # texture.bilinear8 of one point (s, t) on level lv, as lanes
     w, h = width[lv], height[lv]
     qu = _fixed8(s * width_f[lv] - HALF_F)
     qv = _fixed8(t * height_f[lv] - HALF_F)
@@ -202,21 +307,62 @@ def _bilinear(texels, offset, width, height, width_f, height_f, power_of_two, lv
     c0, c1 = _wrap(i0, w, wrap, power_of_two), _wrap(i0 + 1, w, wrap, power_of_two)
     r0 = _wrap(j0, h, wrap, power_of_two) * w + offset[lv]
     r1 = _wrap(j0 + 1, h, wrap, power_of_two) * w + offset[lv]
-    for c in range(4):
-        bottom = _lerp8(np.int32(texels[r0 + c0, c]), np.int32(texels[r0 + c1, c]), a)
-        top = _lerp8(np.int32(texels[r1 + c0, c]), np.int32(texels[r1 + c1, c]), a)
-        out[i, c] = _lerp8(bottom, top, b)
+    bottom = _lerp_lanes(lanes[r0 + c0], lanes[r0 + c1], a)
+    top = _lerp_lanes(lanes[r1 + c0], lanes[r1 + c1], a)
+    return _lerp_lanes(bottom, top, b)
 
 
 @jit
-def bilinear8(texels, offset, width, height, width_f, height_f, power_of_two, level, st, wrap):
+def bilinear8(lanes, offset, width, height, width_f, height_f, power_of_two, level, st, wrap):
     """texture.bilinear8: (k, 4) int32 8-bit bilinear samples at (k, 2) float32 (s, t) on the
-    (k,) mipmap ``level`` of a LevelTable's arrays (its uint8 texels); ``wrap`` a WRAP_* code."""
+    (k,) mipmap ``level`` of a LevelTable's arrays (its texels as lanes); ``wrap`` a WRAP_* code."""
     k = len(st)
     out = np.empty((k, 4), dtype=np.int32)
     for i in range(k):
-        _bilinear(texels, offset, width, height, width_f, height_f, power_of_two, level[i], st[i, 0], st[i, 1], wrap,
-                  out, i)
+        v = _bilinear(lanes, offset, width, height, width_f, height_f, power_of_two, level[i], st[i, 0], st[i, 1], wrap)
+        for c in range(4):
+            out[i, c] = _lane(v, c)
+    return out
+
+
+@helper
+def _height(lanes, offset, width, height, width_f, height_f, power_of_two, s, t, wrap):
+    # textureLod(bump, st, 0.0).r: level 0's bilinear red channel, as texture.to_float scales it
+    return F32(_lane(_bilinear(lanes, offset, width, height, width_f, height_f, power_of_two, 0, s, t, wrap), 0)) \
+        * TEXEL_SCALE
+
+
+@helper
+def _unit(v0, v1, v2):
+    r = ONE / np.sqrt(_dot(v0, v1, v2, v0, v1, v2))
+    return v0 * r, v1 * r, v2 * r
+
+
+@jit
+def bumped(N, tangent, uv, texel_u, texel_v, bump_scale, lanes, offset, width, height, width_f, height_f,
+           power_of_two, wrap):
+    """programs.bumped with a bilinear bump map: (k, 3) float32 unit normals N, (k, 4) tangents,
+    (k, 2) texture coordinates -> (k, 3) float32 N' = normalize(N - scale (dh/du T + dh/dv B)),
+    the four height taps filtered as bilinear8 on level 0 of a LevelTable."""
+    k = len(N)
+    out = np.empty((k, 3), dtype=np.float32)
+    for i in range(k):
+        n0, n1, n2 = N[i, 0], N[i, 1], N[i, 2]
+        t0, t1, t2 = tangent[i, 0], tangent[i, 1], tangent[i, 2]
+        d = _dot(n0, n1, n2, t0, t1, t2)
+        t0, t1, t2 = _unit(t0 - n0 * d, t1 - n1 * d, t2 - n2 * d)
+        w = tangent[i, 3]
+        b0, b1, b2 = w * (n1 * t2 - n2 * t1), w * (n2 * t0 - n0 * t2), w * (n0 * t1 - n1 * t0)
+        s, t = uv[i, 0], uv[i, 1]
+        right = _height(lanes, offset, width, height, width_f, height_f, power_of_two, s + texel_u, t + ZERO, wrap)
+        left = _height(lanes, offset, width, height, width_f, height_f, power_of_two, s - texel_u, t - ZERO, wrap)
+        up = _height(lanes, offset, width, height, width_f, height_f, power_of_two, s + ZERO, t + texel_v, wrap)
+        down = _height(lanes, offset, width, height, width_f, height_f, power_of_two, s - ZERO, t - texel_v, wrap)
+        dh_du = HALF_F * (right - left)
+        dh_dv = HALF_F * (up - down)
+        out[i, 0], out[i, 1], out[i, 2] = _unit(n0 - bump_scale * (dh_du * t0 + dh_dv * b0),
+                                                n1 - bump_scale * (dh_du * t1 + dh_dv * b1),
+                                                n2 - bump_scale * (dh_du * t2 + dh_dv * b2))
     return out
 
 
@@ -250,6 +396,40 @@ def float_to_unorm8(c):
 
 
 @jit
+def write_unorm8(color, pixel, rgba):
+    """fragment_ops.write_color: (k, 4) float32 ``rgba`` as state.float_to_unorm8 converts it,
+    stored at rows ``pixel`` of the (H * W, 4) uint8 ``color``."""
+    for i in range(len(pixel)):
+        p = pixel[i]
+        for c in range(4):
+            v = rgba[i, c]
+            if v != v:
+                v = ZERO
+            v = min(max(v, ZERO), ONE)
+            color[p, c] = np.uint8(np.rint(v * UNORM8_MAX))
+
+
+@jit
+def pixel_coordinates(pixel, width):
+    """raster.pixel_coordinates: (x, y) of flat pixel indices; without a division per pixel
+    while the indices ascend (a visibility buffer's winners do)."""
+    k = len(pixel)
+    x = np.empty(k, dtype=np.int64)
+    y = np.empty(k, dtype=np.int64)
+    row, start = 0, 0  # the row of the last pixel, and the index of its first pixel
+    for i in range(k):
+        p = pixel[i]
+        if p < start or p >= start + width:
+            if start + width <= p < start + 2 * width:
+                row, start = row + 1, start + width
+            else:
+                row = p // width
+                start = row * width
+        x[i], y[i] = p - start, row
+    return x, y
+
+
+@jit
 def keep_minimum(key_buffer, pixel, key):
     """np.minimum.at(key_buffer, pixel, key): each pixel keeps the smallest key."""
     for i in range(len(pixel)):
@@ -275,28 +455,40 @@ def _fast_log2(x):
     return F32(np.float64(exponent - 1) + (2.0 * mantissa - 1.0))
 
 
+MANTISSA_SCALE = 2.0 ** -23  # a float32's 23 mantissa bits as the fraction they stand for
+
+
 @jit
 def level_of_detail(dst_dx, dst_dy, scale_s, scale_t):
     """texture.level_of_detail: (k,) float32 lambda = 0.5 fast_log2(max(|d(u, v)/dx|^2, |d(u, v)/dy|^2))."""
     k = len(dst_dx)
     out = np.empty(k, dtype=np.float32)
+    rho2 = np.empty(k, dtype=np.float32)
     for i in range(k):
         ax, ay = dst_dx[i, 0] * scale_s, dst_dx[i, 1] * scale_t
         bx, by = dst_dy[i, 0] * scale_s, dst_dy[i, 1] * scale_t
         along_x, along_y = ax * ax + ay * ay, bx * bx + by * by
-        rho2 = along_x if (along_x >= along_y or along_x != along_x) else along_y  # np.maximum: NaN wins
-        out[i] = HALF_F * _fast_log2(rho2)
+        rho2[i] = along_x if (along_x >= along_y or along_x != along_x) else along_y  # np.maximum: NaN wins
+    bits = rho2.view(np.uint32)
+    for i in range(k):
+        # a normal x = (1 + f) 2^(E - 127) has m = (1 + f) / 2 and e = E - 126, so _fast_log2's
+        # (e - 1) + (2 m - 1) is (E - 127) + f, read from the bits (exact in float64) without frexp
+        biased = np.int64((bits[i] >> 23) & 0xFF)
+        if rho2[i] > ZERO and 0 < biased < 0xFF:
+            out[i] = HALF_F * F32(np.float64(biased - 127) + np.float64(bits[i] & 0x7FFFFF) * MANTISSA_SCALE)
+        else:  # zero, subnormal, infinite, negative or NaN
+            out[i] = HALF_F * _fast_log2(rho2[i])
     return out
 
 
 @jit
-def mipmap8(texels, offset, width, height, width_f, height_f, power_of_two, st, lod, top, wrap):
-    """texture.sample's GL_LINEAR_MIPMAP_LINEAR in 8 bits: (k, 4) int32 from (k, 2) float32
-    (s, t) and (k,) float32 lambda; ``top`` the last level. lambda in fixed point, truncated,
-    picks level d0 and the weight of d0 + 1, which is sampled only where that weight is not 0."""
+def mipmap(lanes, offset, width, height, width_f, height_f, power_of_two, st, lod, top, wrap):
+    """texture.sample's GL_LINEAR_MIPMAP_LINEAR: (k, 4) float32 (texture.to_float of the 8-bit
+    filter result) from (k, 2) float32 (s, t) and (k,) float32 lambda; ``top`` the last level.
+    lambda in fixed point, truncated, picks level d0 and the weight of d0 + 1, which is sampled
+    only where that weight is not 0."""
     k = len(st)
-    out = np.empty((k, 4), dtype=np.int32)
-    upper = np.empty((1, 4), dtype=np.int32)
+    out = np.empty((k, 4), dtype=np.float32)
     upper_limit = np.float64(top) + 1.0
     for i in range(k):
         v = np.float64(lod[i])
@@ -306,12 +498,64 @@ def mipmap8(texels, offset, width, height, width_f, height_f, power_of_two, st, 
         fixed = np.int64(min(max(np.floor(v * (1 << LOD_FRACTION_BITS)), 0.0), np.float64(top << LOD_FRACTION_BITS)))
         level = fixed >> LOD_FRACTION_BITS
         weight = (fixed & ((1 << LOD_FRACTION_BITS) - 1)) << (WEIGHT_BITS - LOD_FRACTION_BITS)
-        _bilinear(texels, offset, width, height, width_f, height_f, power_of_two, level, st[i, 0], st[i, 1], wrap, out, i)
+        texel = _bilinear(lanes, offset, width, height, width_f, height_f, power_of_two, level, st[i, 0], st[i, 1], wrap)
         if weight > 0:
-            _bilinear(texels, offset, width, height, width_f, height_f, power_of_two, min(level + 1, top), st[i, 0],
-                      st[i, 1], wrap, upper, 0)
-            for c in range(4):
-                out[i, c] = _lerp8(out[i, c], upper[0, c], weight)
+            upper = _bilinear(lanes, offset, width, height, width_f, height_f, power_of_two, min(level + 1, top),
+                              st[i, 0], st[i, 1], wrap)
+            texel = _lerp_lanes(texel, upper, weight)
+        for c in range(4):
+            out[i, c] = F32(_lane(texel, c)) * TEXEL_SCALE
+    return out
+
+
+# --- triangle setup and plane equations (raster.setup_indexed, raster.planes) -------------------
+@jit
+def setup_triangles(Xv, Yv, faces, ccw_is_front, cull_front, cull_back):
+    """raster.setup_indexed after snapping: (m, 3) triangles of snapped vertices Xv, Yv (n,) int64
+    -> (index, X, Y, corner, area2, front) of the triangles kept (non-zero area, not culled),
+    made counter-clockwise by swapping their last two vertices."""
+    m = len(faces)
+    index = np.empty(m, dtype=np.int64)
+    X = np.empty((m, 3), dtype=np.int64)
+    Y = np.empty((m, 3), dtype=np.int64)
+    corner = np.empty((m, 3), dtype=np.int64)
+    area2 = np.empty(m, dtype=np.int64)
+    facing = np.empty(m, dtype=np.bool_)
+    n = 0
+    for t in range(m):
+        a, b, c = faces[t, 0], faces[t, 1], faces[t, 2]
+        area = (Xv[b] - Xv[a]) * (Yv[c] - Yv[a]) - (Yv[b] - Yv[a]) * (Xv[c] - Xv[a])  # raster.edge
+        front = (area > 0) == ccw_is_front
+        if area == 0 or (cull_front and front) or (cull_back and not front):
+            continue
+        if area < 0:  # clockwise: rasterized with its last two vertices swapped
+            b, c = c, b
+        index[n], area2[n], facing[n] = t, abs(area), front
+        corner[n, 0], corner[n, 1], corner[n, 2] = (0, 1, 2) if area > 0 else (0, 2, 1)
+        X[n, 0], X[n, 1], X[n, 2] = Xv[a], Xv[b], Xv[c]
+        Y[n, 0], Y[n, 1], Y[n, 2] = Yv[a], Yv[b], Yv[c]
+        n += 1
+    return index[:n], X[:n], Y[:n], corner[:n], area2[:n], facing[:n]
+
+
+@jit
+def planes(window, values):
+    """raster.planes: (3, m, c) float32 da/dx, da/dy and a at pixel (0, 0)'s centre of (m, 3, c)
+    float32 values over (m, 3, 3) float32 window positions, in raster.planes' float32 order."""
+    m, c = values.shape[0], values.shape[2]
+    out = np.empty((3, m, c), dtype=np.float32)
+    for t in range(m):
+        x0, y0 = window[t, 0, 0], window[t, 0, 1]
+        dx01, dy01 = x0 - window[t, 1, 0], y0 - window[t, 1, 1]
+        dx20, dy20 = window[t, 2, 0] - x0, window[t, 2, 1] - y0
+        one_over_area = ONE / (dx01 * dy20 - dx20 * dy01)
+        cx, cy = x0 - HALF_F, y0 - HALF_F
+        for j in range(c):
+            v0 = values[t, 0, j]
+            da01, da20 = v0 - values[t, 1, j], values[t, 2, j] - v0
+            dadx = (da01 * dy20 - dy01 * da20) * one_over_area
+            dady = (da20 * dx01 - dx20 * da01) * one_over_area
+            out[0, t, j], out[1, t, j], out[2, t, j] = dadx, dady, v0 - (dadx * cx + dady * cy)
     return out
 
 
@@ -397,22 +641,45 @@ def _depth_fixed(z, depth_max):
     return np.uint64(np.rint(v * depth_max))
 
 
+SUBPIXEL_ONE = 256  # raster.ONE: 1 << SUBPIXEL_BITS
+
+
+@helper
+def _edge(X, Y, t, a, b):
+    # raster.edge_coefficients of edge a->b of triangle t: (A, B, C) with the tie rule folded into C
+    dx, dy = X[t, b] - X[t, a], Y[t, b] - Y[t, a]
+    owns_ties = dy < 0 or (dy == 0 and dx > 0)
+    return -dy * SUBPIXEL_ONE, dx * SUBPIXEL_ONE, dy * X[t, a] - dx * Y[t, a] - (0 if owns_ties else 1)
+
+
 @jit
-def visibility_spans(x0, y0, box_w, box_h, A, B, C, depth_plane, first, width, key_buffer, depth_before,
-                     cleared, lequal, depth_max, rank_limit):
+def visibility_spans(X, Y, width, height, depth_plane, first, key_buffer, depth_before, cleared, lequal, depth_max,
+                     rank_limit):
     """raster.rasterize, the depth plane at each fragment (depth_to_fixed of raster.evaluate_planes)
-    and VisibilityBuffer.depth_test in one loop over every triangle: each row of its box is one
-    span, its ends solved exactly from the edges (as raster._span_fragments does), and each
-    fragment that passes GL_LESS (GL_LEQUAL) keeps the smaller key ``depth << 40 | rank``.
-    ``depth_before``: the depth buffer before the batch, one value (``cleared``) or one per pixel."""
-    for t in range(len(x0)):
+    and VisibilityBuffer.depth_test in one loop over every triangle (snapped vertices X, Y, (m, 3)
+    int64): its box and edges as raster.bounding_boxes and raster.edge_coefficients make them,
+    each row of the box one span, its ends solved exactly from the edges (as
+    raster._span_fragments does), and each fragment that passes GL_LESS (GL_LEQUAL) keeps the
+    smaller key ``depth << 40 | rank``. ``depth_before``: the depth buffer before the batch, one
+    value (``cleared``) or one per pixel."""
+    A = np.empty(3, dtype=np.int64)
+    B = np.empty(3, dtype=np.int64)
+    C = np.empty(3, dtype=np.int64)
+    for t in range(len(X)):
+        x0 = max(-(-min(X[t, 0], X[t, 1], X[t, 2]) // SUBPIXEL_ONE), 0)
+        x1 = min(max(X[t, 0], X[t, 1], X[t, 2]) // SUBPIXEL_ONE, width - 1)
+        y0 = max(-(-min(Y[t, 0], Y[t, 1], Y[t, 2]) // SUBPIXEL_ONE), 0)
+        y1 = min(max(Y[t, 0], Y[t, 1], Y[t, 2]) // SUBPIXEL_ONE, height - 1)
+        A[0], B[0], C[0] = _edge(X, Y, t, 1, 2)
+        A[1], B[1], C[1] = _edge(X, Y, t, 2, 0)
+        A[2], B[2], C[2] = _edge(X, Y, t, 0, 1)
         rank = np.uint64(first + t)
         if lequal:
             rank = np.uint64(rank_limit) - rank  # the latest primitive has the smallest key
-        for j in range(y0[t], y0[t] + box_h[t]):
-            lo, hi = x0[t], x0[t] + box_w[t] - 1
+        for j in range(y0, y1 + 1):
+            lo, hi = x0, x1
             for k in range(3):
-                a, rest = A[t, k], B[t, k] * j + C[t, k]  # a i + rest >= 0
+                a, rest = A[k], B[k] * j + C[k]  # a i + rest >= 0
                 if a > 0:
                     lo = max(lo, -(rest // a))
                 elif a < 0:
@@ -452,18 +719,15 @@ def fragment_color(diffuse, albedo, specular, emission, opacity):
 
 # --- what a visibility buffer kept (fragment_ops.VisibilityBuffer.winners) -----------------------
 @jit
-def winners(key_buffer, empty, lequal, rank_limit):
-    """(pixel, primitive, depth_fixed) of every pixel whose key is not ``empty``, pixels ascending."""
-    n = 0
-    for p in range(len(key_buffer)):
-        if key_buffer[p] != empty:
-            n += 1
-    pixel = np.empty(n, dtype=np.int64)
-    primitive = np.empty(n, dtype=np.int64)
-    depth = np.empty(n, dtype=np.uint32)
+def winners(key_buffer, start, stop, empty, lequal, rank_limit):
+    """(pixel, primitive, depth_fixed) of every pixel in [start, stop) whose key is not
+    ``empty``, pixels ascending."""
+    pixel = np.empty(stop - start, dtype=np.int64)
+    primitive = np.empty(stop - start, dtype=np.int64)
+    depth = np.empty(stop - start, dtype=np.uint32)
     mask = np.uint64((1 << PRIMITIVE_BITS) - 1)
     n = 0
-    for p in range(len(key_buffer)):
+    for p in range(start, stop):
         key = key_buffer[p]
         if key != empty:
             rank = key & mask
@@ -471,7 +735,22 @@ def winners(key_buffer, empty, lequal, rank_limit):
                 rank = np.uint64(rank_limit) - rank
             pixel[n], primitive[n], depth[n] = p, np.int64(rank), np.uint32(key >> np.uint64(PRIMITIVE_BITS))
             n += 1
-    return pixel, primitive, depth
+    return pixel[:n], primitive[:n], depth[:n]
+
+
+@jit
+def uniform(values):
+    """Whether every element of the 1-D ``values`` equals the first (fragment_ops.VisibilityBuffer:
+    a cleared depth buffer), in blocks that the compiler vectorises, stopping at the first block
+    that differs."""
+    first = values[0]
+    for start in range(0, len(values), 4096):
+        differ = 0
+        for i in range(start, min(start + 4096, len(values))):
+            differ += values[i] != first
+        if differ:
+            return False
+    return True
 
 
 TEXEL_SCALE = F32(1.0 / 255.0)  # texture.to_float's reciprocal

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import kernels
+
 # how far x and y may reach before they are clipped, in viewport half-widths (|x_ndc| <= GUARD_BAND):
 # 1, the view volume itself (see above)
 GUARD_BAND = 1.0
@@ -76,34 +78,62 @@ def clip_triangles(clip: np.ndarray, varyings: np.ndarray, perspective: bool = T
     Triangles with a NaN or infinite coordinate are dropped: GL leaves their results undefined.
     ``perspective`` False: the varyings are noperspective, and are interpolated at new vertices
     along the edge in screen space, so clipping leaves their screen-space interpolation unchanged.
+    (:func:`clip_indexed` on the triangles' corners as vertices of their own.)
     """
     m = len(clip)
-    finite = np.isfinite(clip).all(axis=(1, 2))
-    codes = np.zeros((m, 3), dtype=np.int64)
-    with np.errstate(invalid="ignore", over="ignore"):
-        codes[finite] = _view_volume_outcodes(clip[finite])
+    corners = np.arange(3 * m, dtype=np.int64).reshape(m, 3)
+    faces, vertices, vary, source = clip_indexed(corners, clip.reshape(-1, 4), varyings.reshape(3 * m, varyings.shape[2]),
+                                                perspective)
+    return vertices[faces], vary[faces], source
+
+
+def clip_indexed(faces: np.ndarray, clip: np.ndarray, varyings: np.ndarray, perspective: bool = True):
+    """:func:`clip_triangles` for triangles given as (m, 3) indices of (n, 4) float32 clip
+    coordinates and (n, k) float32 varyings, as primitive assembly makes them.
+
+    Returns ``(faces', clip', varyings', source)``: (m', 3) indices into (n', 4) and (n', k), the
+    input vertices followed by those of the clipped polygons, and (m',) the input triangle each
+    output triangle came from, in input order. A triangle wholly inside keeps its indices, so the
+    stages after clipping (perspective division, snapping, 1/w) run once per vertex, not per corner.
+    """
+    faces = np.asarray(faces, dtype=np.int64)
+    m = len(faces)
     # w must be positive for a point to be inside: -w <= z <= w already implies w >= 0
-    all_and = codes[:, 0] & codes[:, 1] & codes[:, 2]
-    all_or = codes[:, 0] | codes[:, 1] | codes[:, 2]
-    accepted = finite & (all_or == 0)
-    straddling = np.flatnonzero(finite & (all_and == 0) & (all_or != 0))
-    pieces_clip, pieces_vary, pieces_src = [clip[accepted]], [varyings[accepted]], [np.flatnonzero(accepted)]
+    if kernels.enabled() and clip.dtype == np.float32 and clip.ndim == 2:
+        accepted, straddling, all_or = kernels.get().classify_triangles(faces, clip)
+    else:
+        finite_vertex = np.isfinite(clip).all(axis=1)
+        vertex_codes = np.zeros(len(clip), dtype=np.int64)
+        with np.errstate(invalid="ignore", over="ignore"):
+            vertex_codes[finite_vertex] = _view_volume_outcodes(clip[finite_vertex])
+        finite = finite_vertex[faces[:, 0]] & finite_vertex[faces[:, 1]] & finite_vertex[faces[:, 2]]
+        codes = vertex_codes[faces]
+        all_and = codes[:, 0] & codes[:, 1] & codes[:, 2]
+        all_or = codes[:, 0] | codes[:, 1] | codes[:, 2]
+        accepted = finite & (all_or == 0)
+        straddling = np.flatnonzero(finite & (all_and == 0) & (all_or != 0))
+    if not len(straddling):  # nothing to clip: the accepted triangles, in input order
+        if accepted.all():
+            return faces, clip, varyings, np.arange(m)
+        return faces[accepted], clip, varyings, np.flatnonzero(accepted)
+    pieces_faces, pieces_src = [faces[accepted]], [np.flatnonzero(accepted)]
+    new_clip, new_vary = [clip], [varyings]
+    n = len(clip)
     for i in straddling:
-        polygon = clip_polygon(clip[i], varyings[i], all_or[i], perspective)
+        polygon = clip_polygon(clip[faces[i]], varyings[faces[i]], all_or[i], perspective)
         if polygon is None:
             continue
         c, v = polygon
         fan = np.stack([np.zeros(len(c) - 2, dtype=np.int64), np.arange(1, len(c) - 1), np.arange(2, len(c))], axis=1)
-        pieces_clip.append(c[fan])
-        pieces_vary.append(v[fan])
+        pieces_faces.append(fan + n)
         pieces_src.append(np.full(len(fan), i))
-    if len(pieces_clip) == 1:  # nothing was clipped: the accepted triangles are in input order
-        return pieces_clip[0], pieces_vary[0], pieces_src[0]
-    out_clip = np.concatenate(pieces_clip)
-    out_vary = np.concatenate(pieces_vary)
+        new_clip.append(c)
+        new_vary.append(v)
+        n += len(c)
+    out_faces = np.concatenate(pieces_faces)
     source = np.concatenate(pieces_src)
     order = np.argsort(source, kind="stable")
-    return out_clip[order], out_vary[order], source[order]
+    return out_faces[order], np.concatenate(new_clip), np.concatenate(new_vary), source[order]
 
 
 def clip_polygon(clip: np.ndarray, varyings: np.ndarray, planes_mask: int, perspective: bool = True):

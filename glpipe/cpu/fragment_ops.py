@@ -34,7 +34,8 @@ class VisibilityBuffer:
         self.size = size
         self.func = func
         depth = np.asarray(depth, dtype=np.uint32)
-        if depth.ndim and len(depth) and depth.min() == depth.max():
+        if depth.ndim and len(depth) and (kernels.get().uniform(depth) if kernels.enabled() and depth.ndim == 1
+                                          else depth.min() == depth.max()):
             depth = depth[0]  # a cleared buffer: one value to compare with, no gather per fragment
         self.depth = depth
         self.key = np.full(width * height, EMPTY, dtype=np.uint64)
@@ -57,11 +58,13 @@ class VisibilityBuffer:
         else:
             np.minimum.at(self.key, pixel[passes], key)
 
-    def winners(self):
-        """(pixel (p,) int64, primitive (p,) int64, depth_fixed (p,) uint32) of every pixel drawn."""
+    def winners(self, span: slice = slice(None)):
+        """(pixel (p,) int64, primitive (p,) int64, depth_fixed (p,) uint32) of every pixel drawn,
+        ascending; ``span``: only those of a range of flat pixel indices (a slice, step 1)."""
+        start, stop, _ = span.indices(len(self.key))
         if kernels.enabled():
-            return kernels.get().winners(self.key, EMPTY, self.func == "lequal", int(PRIMITIVE_MASK) - 1)
-        drawn = np.flatnonzero(self.key != EMPTY)
+            return kernels.get().winners(self.key, start, stop, EMPTY, self.func == "lequal", int(PRIMITIVE_MASK) - 1)
+        drawn = np.flatnonzero(self.key[start:stop] != EMPTY) + start
         key = self.key[drawn]
         rank = key & PRIMITIVE_MASK
         if self.func == "lequal":
@@ -83,8 +86,10 @@ class PainterBuffer:
     def depth_test(self, state, pixel: np.ndarray, depth_fixed: np.ndarray, primitive: np.ndarray) -> None:
         np.maximum.at(self.last, pixel, primitive)
 
-    def winners(self):
-        drawn = np.flatnonzero(self.last >= 0)
+    def winners(self, span: slice = slice(None)):
+        """As VisibilityBuffer.winners (the depth: the buffer's, as nothing writes it)."""
+        start, stop, _ = span.indices(len(self.last))
+        drawn = np.flatnonzero(self.last[start:stop] >= 0) + start
         return drawn, self.last[drawn], np.full(len(drawn), DEPTH_MAX, dtype=np.uint32)
 
 
@@ -102,6 +107,18 @@ def depth_test_no_write(state: DepthState, depth_buffer: np.ndarray, pixel: np.n
     if state.func in tests:
         return tests[state.func](depth_fixed, before)
     return np.full(len(pixel), state.func == "always")
+
+
+def write_color(color: np.ndarray, pixel: np.ndarray, rgba: np.ndarray) -> None:
+    """The colour write without blending (spec 17.4): (k, 4) float32 fragment colours converted
+    to the 8-bit buffer (state.float_to_unorm8) at (k,) flat pixels of ``color``, (H * W, 4) uint8.
+    No two fragments may share a pixel (a visibility buffer's winners)."""
+    if kernels.enabled() and rgba.dtype == np.float32 and rgba.ndim == 2 and color.flags.c_contiguous:
+        kernels.get().write_unorm8(color, *raster.fragment_arrays(pixel), rgba)
+        return
+    rgba8 = np.ascontiguousarray(float_to_unorm8(rgba))
+    # a pixel's 4 bytes as one word: a faster scatter
+    color.view(np.uint32)[:, 0][pixel] = rgba8.view(np.uint32)[:, 0]
 
 
 def mul8(x: np.ndarray, y: np.ndarray) -> np.ndarray:

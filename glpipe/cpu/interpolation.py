@@ -71,6 +71,19 @@ def setup(window: np.ndarray, values: np.ndarray, w: np.ndarray, perspective: bo
     return Interpolants(raster.planes(window, values * inv_w), raster.planes(window, inv_w))
 
 
+def setup_indexed(window: np.ndarray, faces: np.ndarray, values: np.ndarray, w: np.ndarray,
+                  perspective: bool = True) -> Interpolants:
+    """:func:`setup` of triangles given as (m, 3) indices of (n, c) vertex values and (n,) clip
+    w, at (m, 3, 3) window positions: the division by w is made once per vertex."""
+    if not perspective:
+        return Interpolants(raster.planes(window, np.take(values, faces, axis=0)), None)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # a vertex no triangle uses may have w = 0
+        inv_w = (np.float32(1.0) / w.astype(np.float32))[:, None]
+        divided = values * inv_w
+    return Interpolants(raster.planes(window, np.take(divided, faces, axis=0)),
+                        raster.planes(window, np.take(inv_w, faces, axis=0)))
+
+
 def interpolate(bary: np.ndarray, values: np.ndarray, w: np.ndarray, perspective: bool = True) -> np.ndarray:
     """Varyings at fragments from barycentrics, the spec's equations written out.
 

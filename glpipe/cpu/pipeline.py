@@ -25,7 +25,8 @@ from ..frame import Frame
 from ..plan import FRAME, IDS, PassInput, RenderedCube, plan
 from ..spec import SKY
 from . import assembly, clipping, interpolation, kernels, raster, workers
-from .fragment_ops import PRIMITIVE_MASK, PainterBuffer, VisibilityBuffer, blend, depth_test_no_write, resolve_abuffer
+from .fragment_ops import (PRIMITIVE_MASK, PainterBuffer, VisibilityBuffer, blend, depth_test_no_write, resolve_abuffer,
+                           write_color)
 from .programs import (MeshUniforms, alpha_kept, mesh_alpha, mesh_fragment_shader, mesh_uniforms, mesh_vertex_shader,
                        sky_fragment_shader)
 from .shapes import draw_shape
@@ -44,10 +45,16 @@ class DrawRecord:
     layout: dict                        # varying name -> slice of the packed columns
     flat: dict                          # name -> (m, c) flat varyings (provoking vertex)
     first_primitive: int                # this draw's triangles are primitives first .. first + m - 1
-    clipped: np.ndarray = None          # (m', 3, 3) window coordinates of every clipped triangle, culled ones too
+    clipped_vertices: tuple = None      # ((n', 3) window coordinates, (m', 3) indices): every clipped triangle
     object_id: int | None = None        # id.frag's u_id: the draw writes this id, not a colour
     positions: np.ndarray = None        # (n, 3) a_position of the draw's vertices
     vertices: np.ndarray = None         # (m, 3) the vertices of each triangle's primitive (before clipping)
+
+    @property
+    def clipped(self) -> np.ndarray:
+        """(m', 3, 3) window coordinates of every clipped triangle, culled ones too."""
+        window, faces = self.clipped_vertices
+        return window[faces]
 
 
 def pack(varyings: dict, n: int):
@@ -75,29 +82,30 @@ def draw(state: GLState, item, uniforms: MeshUniforms, first_primitive: int, dep
     """
     size = (state.viewport.width, state.viewport.height)
     shading = next(SHADINGS[name] for name, _ in item.program.defines if name in SHADINGS)
-    attributes, faces = item.geometry.attributes, item.geometry.indices
-    if faces is None:
-        faces = np.arange(item.geometry.count).reshape(-1, 3)
+    attributes = item.geometry.attributes
     # 1. vertex shader (spec 11.1): gl_Position and the varyings of every vertex
     out = mesh_vertex_shader(shading, attributes, uniforms)
     smooth, layout = pack(out.smooth, len(out.gl_Position))
     flat_packed, flat_layout = pack(out.flat, len(out.gl_Position))
-    # 2. primitive assembly (10.1): independent triangles
-    clip, smooth, flat = assembly.assemble_triangles(faces, out.gl_Position, smooth, flat_packed)
-    # 3. clipping against the view volume (13.7), attributes interpolated at new vertices
-    clip, smooth, source = clipping.clip_triangles(clip, smooth, state.raster.perspective_correct)
+    # 2. primitive assembly (10.1): independent triangles, as (m, 3) indices of their vertices
+    faces = assembly.triangle_indices(item.geometry.indices, item.geometry.count)
+    # 3. clipping against the view volume (13.7), attributes interpolated at new vertices (appended)
+    faces_clipped, clip, smooth, source = clipping.clip_indexed(faces, out.gl_Position, smooth,
+                                                                state.raster.perspective_correct)
     # flat varyings come from the provoking vertex (the last) of the original primitive (13.6)
-    flat = flat[source, 2]
-    # 4. perspective division and the viewport transform (13.8)
-    window = raster.viewport_transform(clip.reshape(-1, 4), state.viewport).reshape(-1, 3, 3)
+    flat = np.take(flat_packed, faces[source, 2], axis=0)
+    # 4. perspective division and the viewport transform (13.8), per vertex
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # of vertices no triangle uses too
+        window = raster.viewport_transform(clip, state.viewport)
     # 5. triangle setup: snapping, facing and culling (14.6.1)
-    tris = raster.setup_triangles(window, state.raster)
-    interpolants = interpolation.setup(tris.window, smooth[tris.index], clip[tris.index, :, 3],
-                                       state.raster.perspective_correct)
+    tris = raster.setup_indexed(window, faces_clipped, state.raster)
+    kept = np.take(faces_clipped, tris.index, axis=0)  # take: a faster gather than indexing
+    interpolants = interpolation.setup_indexed(tris.window, kept, smooth, clip[:, 3], state.raster.perspective_correct)
     record = DrawRecord(shading, uniforms, tris, interpolants, layout,
-                        {name: flat[tris.index, s] for name, s in flat_layout.items()}, first_primitive, window,
+                        {name: flat[tris.index, s] for name, s in flat_layout.items()}, first_primitive,
+                        (window, faces_clipped),
                         int(item.uniforms["u_id"]) if item.program.fragment == "id.frag" else None,
-                        attributes["a_position"], faces[source[tris.index]])
+                        attributes["a_position"], np.take(faces, np.take(source, tris.index), axis=0))
     width = size[0]
     # 6. rasterization (14.6) -> 7. depth interpolation (14.6.3) -> 8. depth test (17.3.4)
     depth_plane = raster.planes(tris.window, tris.window[..., 2:3])
@@ -125,13 +133,10 @@ def fused_visibility(vis: VisibilityBuffer, state, tris: raster.Triangles, depth
         raise NotImplementedError("a visibility buffer batches draws with the depth test on and depth writes on")
     if not (np.abs(depth_plane) < FUSED_PLANE_LIMIT).all():  # NaN fails the test too
         return False
-    x0, x1, y0, y1 = raster.bounding_boxes(tris, vis.size)
-    A, B, C = raster.edge_coefficients(tris)
     cleared = vis.depth.ndim == 0
     before = np.ascontiguousarray(np.atleast_1d(vis.depth), dtype=np.uint32)
-    kernels.get().visibility_spans(x0, y0, x1 - x0 + 1, y1 - y0 + 1, A, B, C, depth_plane, first_primitive,
-                                   vis.size[0], vis.key, before, cleared, vis.func == "lequal", DEPTH_MAX,
-                                   int(PRIMITIVE_MASK) - 1)
+    kernels.get().visibility_spans(tris.X, tris.Y, *vis.size, depth_plane, first_primitive, vis.key, before, cleared,
+                                   vis.func == "lequal", DEPTH_MAX, int(PRIMITIVE_MASK) - 1)
     return True
 
 
@@ -180,11 +185,31 @@ def alpha_tested(depth_test, witness: Witness | None = None):
     return test
 
 
+# pixels of the visibility buffer resolved per task: at most that many fragments to shade, whose
+# temporaries stay in the cache (measured: 16k to 32k pixels alike; 64k slower, 8k more overhead)
+RESOLVE_PIXELS = 2 * workers.CHUNK
+
+
 def resolve(vis, records: list[DrawRecord], framebuffer: Framebuffer, witness=None) -> None:
-    """Shade the fragment each pixel kept and write colour (and depth, when the test writes it)."""
-    pixels, primitives, depth = vis.winners()
+    """Shade the fragment each pixel kept and write colour (and depth, when the test writes it).
+
+    Pixels are independent, so the buffer is resolved span by span of RESOLVE_PIXELS pixels on
+    all cores (workers.py), each span from its winners to its writes (arrays of a chunk's size,
+    which stay in the cache); with a ``witness``, all pixels at once, in one thread."""
+    if witness is not None:
+        resolve_span(vis, records, framebuffer, slice(None), witness)
+        return
+    workers.run_chunks(lambda span: resolve_span(vis, records, framebuffer, span), vis.size[0] * vis.size[1],
+                       RESOLVE_PIXELS)
+
+
+def resolve_span(vis, records: list[DrawRecord], framebuffer: Framebuffer, span: slice, witness=None) -> None:
+    """:func:`resolve` of the flat pixels ``span``."""
+    pixels, primitives, depth = vis.winners(span)
+    if not len(pixels):
+        return
     width = vis.size[0]
-    pixel_words = framebuffer.color.reshape(-1, 4).view(np.uint32)[:, 0]
+    color = framebuffer.color.reshape(-1, 4)
     if vis.writes_depth:
         framebuffer.depth.reshape(-1)[pixels] = depth
     for rec in records:
@@ -197,12 +222,12 @@ def resolve(vis, records: list[DrawRecord], framebuffer: Framebuffer, witness=No
         if rec.object_id is not None:  # id.frag's twin: the object's id, nothing shaded
             framebuffer.ids.reshape(-1)[shown] = rec.object_id
             continue
-        py, px = np.divmod(shown, width)
-        shaded = shade(rec, primitives[mine] - rec.first_primitive, px, py)
-        rgba8 = np.ascontiguousarray(float_to_unorm8(shaded))
-        pixel_words[shown] = rgba8.view(np.uint32)[:, 0]  # a pixel's 4 bytes as one word: a faster scatter
+        px, py = raster.pixel_coordinates(shown, width)
+        tri = primitives[mine] - rec.first_primitive
+        shaded = shade(rec, tri, px, py) if witness is not None else shade_fragments(rec, tri, px, py)
+        write_color(color, shown, shaded)
         if witness is not None:
-            witness.shaded(rec, pixels[mine], primitives[mine] - rec.first_primitive, shaded)
+            witness.shaded(rec, pixels[mine], tri, shaded)
 
 
 # --- executing a plan ------------------------------------------------------------------------

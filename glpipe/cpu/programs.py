@@ -14,18 +14,22 @@ import numpy as np
 from ..constants import ALPHA_OUTPUTS, SOLID_TEXTURES
 from ..lighting import LightArrays, MaterialTerms
 from ..plan import MIN_FILTERS, WRAPS
+from . import kernels
 from .cubemap import sample_cube, sample_volume
 from .shading import dot, fragment_color, illuminate, normalize, reflect
 from .solid import solid_color
-from .texture import Sampler, level_of_detail, sample
+from .texture import WRAP_CODES, Sampler, level_of_detail, level_table, sample
 
 F32 = np.float32
+WHITE = np.ones(4, dtype=F32)
 
 
 def mat_vec(matrix: np.ndarray, v: np.ndarray) -> np.ndarray:
     """GLSL ``M * v`` for (r, c) float32 M and (n, c) float32 v -> (n, r), summed left to right."""
     m = matrix.astype(F32)
-    v = v.astype(F32)
+    v = v.astype(F32, copy=False)
+    if kernels.enabled() and v.ndim == 2 and m.ndim == 2:
+        return kernels.get().mat_vec(m, v)
     acc = v[:, 0:1] * m[:, 0]
     for c in range(1, m.shape[1]):
         acc = acc + v[:, c:c + 1] * m[:, c]
@@ -157,17 +161,17 @@ def mesh_vertex_shader(shading: str, attributes: dict, u: MeshUniforms) -> Verte
     if shading in ("flat", "gouraud"):
         if shading == "flat":
             # one intensity per polygon: its face normal, evaluated at its centroid
-            where = mat_vec(u.model, homogeneous(attributes["a_centroid"]))[:, :3]
+            where = mat_vec(u.model[:3], homogeneous(attributes["a_centroid"]))
         else:
             # lighting at the vertex, then interpolated
-            where = mat_vec(u.model, position)[:, :3]
+            where = mat_vec(u.model[:3], position)
         diffuse, specular = illuminate(where, normalize(mat_vec(u.normal, attributes["a_normal"])), u.eye, u.lights,
                                        u.terms, u.shininess)
         out = flat if shading == "flat" else smooth
         out["v_diffuse"] = np.clip(diffuse, F32(0), F32(1))
         out["v_specular"] = np.clip(specular, F32(0), F32(1))
     else:
-        smooth["v_world_position"] = mat_vec(u.model, position)[:, :3]
+        smooth["v_world_position"] = mat_vec(u.model[:3], position)  # xyz of u_model * p: its first 3 rows
         smooth["v_world_normal"] = mat_vec(u.normal, attributes["a_normal"])
         if u.bump_map is not None:
             tangent = attributes["a_tangent"].astype(F32)
@@ -177,6 +181,12 @@ def mesh_vertex_shader(shading: str, attributes: dict, u: MeshUniforms) -> Verte
 
 def bumped(N: np.ndarray, tangent: np.ndarray, uv: np.ndarray, u: MeshUniforms) -> np.ndarray:
     """mesh.frag's bumped(): N' = normalize(N - bump_scale (dh/du T + dh/dv B))."""
+    if kernels.enabled() and u.bump_map.filter != "nearest" and all(a.dtype == F32 for a in (N, tangent, uv)):
+        # the compiled twin: the same operations, one loop per fragment (kernels.py)
+        table = level_table(u.bump_map.texture)
+        return kernels.get().bumped(N, tangent, uv, F32(u.bump_texel[0]), F32(u.bump_texel[1]), F32(u.bump_scale),
+                                    table.lanes, table.offset, table.width, table.height, table.width_f,
+                                    table.height_f, table.power_of_two, WRAP_CODES[u.bump_map.wrap])
     T = normalize(tangent[:, :3] - N * dot(N, tangent[:, :3])[:, None])
     B = tangent[:, 3:4] * cross(N, T)
     du = np.array([u.bump_texel[0], 0], dtype=F32)
@@ -221,6 +231,8 @@ def mesh_fragment_shader(shading: str, smooth: dict, flat: dict, u: MeshUniforms
 def base_color(count: int, smooth: dict, u: MeshUniforms, uv_derivatives=None, lod=None) -> np.ndarray:
     """mesh.frag's albedo at ``count`` fragments, (k, 4) float32: texture colour x vertex colour,
     the RGB times a solid texture, all times a volume texture (1 where a term is absent)."""
+    if u.texture is None and not u.vertex_color and u.solid is None and u.volume is None:
+        return np.broadcast_to(WHITE, (count, 4))  # no term at all: white, read-only, nothing to fill
     albedo = np.ones((count, 4), dtype=F32)
     if u.texture is not None:
         albedo = sample(u.texture, smooth["v_uv"], _lod(u.texture, uv_derivatives, lod))

@@ -34,11 +34,13 @@ def viewport_transform(clip: np.ndarray, viewport: Viewport) -> np.ndarray:
     and offset are one fused multiply-add, formed exactly in float64 and rounded once to float32.
     """
     clip = np.asarray(clip, dtype=np.float32)
-    inv_w = np.float32(1.0) / clip[:, 3]
-    ndc = clip[:, :3] * inv_w[:, None]
     half = np.array([viewport.width / 2, viewport.height / 2, (viewport.depth_far - viewport.depth_near) / 2], dtype=np.float32)
     centre = np.array([viewport.x + viewport.width / 2, viewport.y + viewport.height / 2,
                        (viewport.depth_near + viewport.depth_far) / 2], dtype=np.float32)
+    if kernels.enabled() and clip.ndim == 2:
+        return kernels.get().viewport_transform(clip, half, centre)
+    inv_w = np.float32(1.0) / clip[:, 3]
+    ndc = clip[:, :3] * inv_w[:, None]
     return (ndc.astype(np.float64) * half.astype(np.float64) + centre.astype(np.float64)).astype(np.float32)
 
 
@@ -79,8 +81,22 @@ def edge(Xa, Ya, Xb, Yb, Px, Py):
 def setup_triangles(window: np.ndarray, raster: RasterState) -> Triangles:
     """(m, 3, 3) window coordinates -> oriented, culled :class:`Triangles` (spec 14.6.1)."""
     m = len(window)
-    X = snap(window[..., 0])
-    Y = snap(window[..., 1])
+    return setup_indexed(window.reshape(3 * m, 3), np.arange(3 * m, dtype=np.int64).reshape(m, 3), raster)
+
+
+def setup_indexed(window: np.ndarray, faces: np.ndarray, raster: RasterState) -> Triangles:
+    """:func:`setup_triangles` of triangles given as (m, 3) indices of (n, 3) window vertices:
+    each vertex is snapped once, however many triangles share it."""
+    with np.errstate(invalid="ignore"):  # a vertex no triangle uses may be anything, even NaN
+        Xv = snap(window[:, 0])
+        Yv = snap(window[:, 1])
+    if kernels.enabled():
+        culled = raster.cull_face if raster.cull_enabled else None
+        index, X, Y, corner, area2, front = kernels.get().setup_triangles(
+            Xv, Yv, *fragment_arrays(faces), raster.front_face == "ccw", culled in ("front", "front_and_back"),
+            culled in ("back", "front_and_back"))
+        return Triangles(X, Y, np.take(window, np.take(faces, index, axis=0), axis=0), corner, index, area2, front)
+    X, Y = Xv[faces], Yv[faces]
     area2 = edge(X[:, 0], Y[:, 0], X[:, 1], Y[:, 1], X[:, 2], Y[:, 2])
     # GL: the polygon is front-facing when its window-space area has the sign glFrontFace asks for
     ccw = area2 > 0
@@ -93,15 +109,15 @@ def setup_triangles(window: np.ndarray, raster: RasterState) -> Triangles:
             keep &= ~front
         else:  # front_and_back
             keep &= False
-    corner = np.tile(np.arange(3), (m, 1))
-    # clockwise triangles are rasterized as counter-clockwise ones: swap their last two vertices
-    cw = ~ccw
-    corner[cw] = corner[cw][:, [0, 2, 1]]
-    rows = np.arange(m)[:, None]
     index = np.flatnonzero(keep)
-    corner = corner[index]
-    r = rows[index]
-    return Triangles(X[r, corner], Y[r, corner], window[index], corner, index, np.abs(area2[index]), front[index])
+    # clockwise triangles are rasterized as counter-clockwise ones: swap their last two vertices
+    cw = ~ccw[index]
+    corner = np.tile(np.arange(3), (len(index), 1))
+    corner[cw, 1:] = [2, 1]
+    X, Y = X[index], Y[index]
+    X[cw, 1:], Y[cw, 1:] = X[cw, :0:-1], Y[cw, :0:-1]
+    return Triangles(X, Y, np.take(window, np.take(faces, index, axis=0), axis=0), corner, index, np.abs(area2[index]),
+                     front[index])
 
 
 @dataclass
@@ -126,11 +142,20 @@ def _owns_ties(Xa, Ya, Xb, Yb):
 def bounding_boxes(tris: Triangles, size):
     """Per-triangle pixel ranges [x0, x1] x [y0, y1] of centres inside the box, clipped to the viewport."""
     width, height = size
-    x0 = np.maximum(-(-tris.X.min(axis=1) // ONE), 0)   # ceil(min / 256)
-    x1 = np.minimum(tris.X.max(axis=1) // ONE, width - 1)
-    y0 = np.maximum(-(-tris.Y.min(axis=1) // ONE), 0)
-    y1 = np.minimum(tris.Y.max(axis=1) // ONE, height - 1)
+    x0 = np.maximum(-(-_least(tris.X) // ONE), 0)   # ceil(min / 256)
+    x1 = np.minimum(_greatest(tris.X) // ONE, width - 1)
+    y0 = np.maximum(-(-_least(tris.Y) // ONE), 0)
+    y1 = np.minimum(_greatest(tris.Y) // ONE, height - 1)
     return x0, x1, y0, y1
+
+
+# a triangle's three columns compared pairwise: many times faster than a reduction along rows of 3
+def _least(a: np.ndarray) -> np.ndarray:
+    return np.minimum(np.minimum(a[:, 0], a[:, 1]), a[:, 2])
+
+
+def _greatest(a: np.ndarray) -> np.ndarray:
+    return np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2])
 
 
 def edge_coefficients(tris: Triangles):
@@ -174,7 +199,7 @@ def rasterize(tris: Triangles, size):
     A, B, C = edge_coefficients(tris)
     side = np.maximum(box_w, box_h)
     # a triangle reaching far past the viewport can have a small box yet huge edge values
-    extent = np.maximum(np.ptp(tris.X, axis=1), np.ptp(tris.Y, axis=1)) // ONE
+    extent = np.maximum(_greatest(tris.X) - _least(tris.X), _greatest(tris.Y) - _least(tris.Y)) // ONE
     done = ~nonempty
     if kernels.enabled():
         yield from _kernel_fragments(done, side, x0, y0, box_w, box_h, A, B, C)
@@ -275,6 +300,8 @@ def planes(window: np.ndarray, values: np.ndarray) -> np.ndarray:
     The three coefficients are stored as separate (m, c) blocks so that evaluating them at many
     fragments gathers contiguous rows.
     """
+    if kernels.enabled() and window.dtype == values.dtype == np.float32 and window.ndim == values.ndim == 3:
+        return kernels.get().planes(window, values)
     F = np.float32
     p = window.astype(F)
     v = values.astype(F)
@@ -310,6 +337,14 @@ def evaluate_planes(plane: np.ndarray, triangle: np.ndarray, x: np.ndarray, y: n
     if kernels.enabled() and plane.dtype == np.float32 and integers(x, y):
         return kernels.get().evaluate_planes(plane, *fragment_arrays(triangle, x, y))
     return evaluate_gathered(gather_planes(plane, triangle), x, y)
+
+
+def pixel_coordinates(pixel: np.ndarray, width: int):
+    """(x, y) int64 of (k,) flat pixel indices ``y * width + x``."""
+    if kernels.enabled() and integers(pixel):
+        return kernels.get().pixel_coordinates(*fragment_arrays(pixel), width)
+    y, x = np.divmod(pixel, width)
+    return x, y
 
 
 def integers(*arrays) -> bool:

@@ -97,7 +97,7 @@ def _all_float32(*arrays) -> bool:
 
 def _highlight(n_dot_l: np.ndarray, s: np.ndarray, shininess: float) -> np.ndarray:
     """The specular highlight max(s, 0)^n where the light is in front (N.L > 0) and s > 0."""
-    lit = np.flatnonzero((n_dot_l > 0) & (s > 0))
+    lit = np.flatnonzero((n_dot_l > 0) & (s > zero_power_below(shininess)))
     highlight = np.zeros(np.shape(s), dtype=F32)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         # the power only where it is used: numpy's float32 power gives each element the same
@@ -106,16 +106,28 @@ def _highlight(n_dot_l: np.ndarray, s: np.ndarray, shininess: float) -> np.ndarr
     return highlight
 
 
+def zero_power_below(shininess: float) -> np.float32:
+    """The s at or below which s^n is +0 in float32 for certain: s^n <= 2^-160, a factor of 2^10
+    under half the smallest subnormal, so any pow rounds it to 0. The highlight there is the 0 it
+    starts as, without the power: numpy's takes its slow path on results that underflow
+    (~100 ns an element against ~1 ns), and a dull specular term (s near 0) has many of them."""
+    return F32(2.0 ** (-160.0 / shininess)) if shininess > 0 else F32(0.0)
+
+
 def _illuminate_compiled(P, N, eye, lights: LightArrays, terms: MaterialTerms, shininess: float):
     """illuminate() by the compiled kernels (kernels.py): the same operations, one loop per
-    point, with the highlight's power taken by numpy between the two halves."""
+    point, with the highlight's power taken by numpy between the two halves, of the lit
+    elements only (as _highlight takes it)."""
     compiled = kernels.get()
     count = lights.count
-    n_dot_l, s, att = compiled.light_terms(
-        np.ascontiguousarray(P), np.ascontiguousarray(N), np.ascontiguousarray(eye), lights.vectors, count,
+    # P and N may be columns of the interpolated varyings: the kernel reads them in place
+    n_dot_l, att, lit, cosine = compiled.light_terms(
+        P, N, np.ascontiguousarray(eye), lights.vectors, count,
         lights.attenuation, lights.coefficients, bool(lights.blinn), ATTENUATION_IDS["seed"],
-        ATTENUATION_IDS["inverse_square"], ATTENUATION_IDS["gl"])
-    return compiled.light_sums(n_dot_l, _highlight(n_dot_l, s, shininess), att, np.ascontiguousarray(terms.ambient),
+        ATTENUATION_IDS["inverse_square"], ATTENUATION_IDS["gl"], zero_power_below(shininess))
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        highlight = np.power(cosine, F32(shininess))
+    return compiled.light_sums(n_dot_l, lit, highlight, att, np.ascontiguousarray(terms.ambient),
                                np.ascontiguousarray(terms.diffuse), np.ascontiguousarray(terms.specular))
 
 

@@ -75,8 +75,9 @@ class LevelTable:
     width, height : (L,) int64        the levels' sizes
     width_f, height_f : (L,) float32  the same sizes as float32, which scale s and t
     power_of_two : bool               every size is a power of two
-    texels8 : (sum w_k h_k, 4) uint8  the same texels in their 8 bits (for the compiled kernels:
-                                      a quarter of the memory to gather from)
+    lanes   : (sum w_k h_k,) uint64      the same texels for the compiled kernels: the four 8-bit
+                                         channels in the four 16-bit lanes of a word, so that one
+                                         integer expression filters all four (_numba_kernels.py)
     """
 
     texels: np.ndarray
@@ -86,7 +87,7 @@ class LevelTable:
     width_f: np.ndarray
     height_f: np.ndarray
     power_of_two: bool
-    texels8: np.ndarray
+    lanes: np.ndarray
 
 
 _TABLES: "weakref.WeakKeyDictionary[Texture, LevelTable]" = weakref.WeakKeyDictionary()
@@ -99,10 +100,11 @@ def level_table(texture: Texture) -> LevelTable:
         sizes = np.array([level.shape[:2] for level in texture.levels], dtype=np.int64)
         height, width = sizes[:, 0], sizes[:, 1]
         offset = np.concatenate([[0], np.cumsum(width * height)[:-1]])
-        texels8 = np.ascontiguousarray(np.concatenate([level.reshape(-1, 4) for level in texture.levels]), dtype=np.uint8)
-        table = LevelTable(texels8.astype(np.int32), offset, width, height,
-                           width.astype(F32), height.astype(F32),
-                           bool(np.all((width & (width - 1)) == 0) and np.all((height & (height - 1)) == 0)), texels8)
+        texels = np.concatenate([level.reshape(-1, 4) for level in texture.levels]).astype(np.int32)
+        lanes = texels.astype(np.uint64) << (16 * np.arange(4, dtype=np.uint64))
+        table = LevelTable(texels, offset, width, height, width.astype(F32), height.astype(F32),
+                           bool(np.all((width & (width - 1)) == 0) and np.all((height & (height - 1)) == 0)),
+                           np.bitwise_or.reduce(lanes, axis=1))
         _TABLES[texture] = table
     return table
 
@@ -145,7 +147,7 @@ def bilinear8(texture: Texture, level: np.ndarray | int, st: np.ndarray, wrap: s
     table = level_table(texture)
     level = np.broadcast_to(np.asarray(level, dtype=np.int64), (len(st),))
     if kernels.enabled() and st.dtype == F32:
-        return kernels.get().bilinear8(table.texels8, table.offset, table.width, table.height, table.width_f, table.height_f,
+        return kernels.get().bilinear8(table.lanes, table.offset, table.width, table.height, table.width_f, table.height_f,
                                        table.power_of_two, level, st, WRAP_CODES[wrap])
     w, h = table.width[level], table.height[level]
     u = st[:, 0] * table.width_f[level] - F32(0.5)
@@ -212,8 +214,8 @@ def sample(sampler: Sampler, st: np.ndarray, lod: np.ndarray | None = None) -> n
     top = len(texture.levels) - 1
     if kernels.enabled() and lod.dtype == F32:
         table = level_table(texture)
-        return to_float(kernels.get().mipmap8(table.texels8, table.offset, table.width, table.height, table.width_f,
-                                              table.height_f, table.power_of_two, st, lod, top, WRAP_CODES[sampler.wrap]))
+        return kernels.get().mipmap(table.lanes, table.offset, table.width, table.height, table.width_f, table.height_f,
+                                    table.power_of_two, st, lod, top, WRAP_CODES[sampler.wrap])
     # lambda in fixed point with LOD_FRACTION_BITS fractional bits, truncated, clamped to the levels
     # NaN coordinates sample level 0, not a wild index; infinite lambdas the last level
     lod = np.clip(np.nan_to_num(lod.astype(np.float64), nan=0.0), 0.0, top + 1.0)
