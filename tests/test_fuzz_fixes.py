@@ -252,3 +252,20 @@ def test_a_dynamic_cube_maps_face_camera_keeps_its_near_plane_at_a_thousandth(gp
     tested = gpu.render(scene)
     reference, spec = spec_reference(scene, tested, subpixel_bits())
     assert compare(reference, tested, spec=spec).passed
+
+
+def test_helper_pixels_beyond_a_triangles_horizon_print_no_warning():
+    """Found by the fuzzer: a quad's helper pixels beyond the horizon of a triangle seen towards
+    it have 1/w <= 0, so their texture-coordinate derivatives are infinite; the reference said so
+    in RuntimeWarnings during compare (the numpy path; the kernels never warned)."""
+    from glpipe.cpu import kernels
+
+    scene = glpipe.load_scene(ROOT / "tests" / "fuzz_found" / "horizon_helpers.toml")
+    before = kernels.use(False)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            frame = glpipe.render(scene, backend="cpu")
+    finally:
+        kernels.use(before)
+    assert (frame.depth < 1).any()

@@ -55,8 +55,11 @@ class Interpolants:
             v = raster.evaluate_gathered(rows, px, py)
             return v if inv_w is None else v / raster.evaluate_gathered(inv_w, px, py)
 
-        base = value(x0, y0)
-        return value(x0 + 1, y0) - base, value(x0, y0 + 1) - base
+        # a helper pixel beyond the horizon of a triangle seen towards it has 1/w <= 0: its
+        # derivatives are infinite or not a number, as a GPU's are, and quietly so
+        with np.errstate(divide="ignore", invalid="ignore"):
+            base = value(x0, y0)
+            return value(x0 + 1, y0) - base, value(x0, y0 + 1) - base
 
 
 def setup(window: np.ndarray, values: np.ndarray, w: np.ndarray, perspective: bool = True) -> Interpolants:
