@@ -391,6 +391,7 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
         curve_shifted |= _shows_beside(layer, h, w, ys, xs, b, steps)
         curves_cross |= np.isin(pixels, covered)
     under_shapes = _shows(evidence.curve_behind[pixels], b, steps) | _shows(evidence.below_shapes[pixels], b, steps)
+    behind = np.abs(evidence.behind[pixels].astype(np.int64) - b).max(axis=1)  # from what the last shape drew over
     # 2D lines (see above): a drawn pixel within one unit of a diamond the segment passes through,
     # a left-out one with a line pixel of the test beside it (or not one the rule makes), showing
     # what the reference had there before the line or around it
@@ -406,7 +407,6 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
         drawn, left_out = mine & b_line & ~a_line, mine & a_line & ~b_line
         beside = (_neighbourhood(b_color, ys, xs).astype(np.int64) == color).all(axis=2).any(axis=1)
         beside |= (xs == 0) | (xs == w - 1) | (ys == 0) | (ys == h - 1)  # its neighbour may be off the image
-        behind = np.abs(evidence.behind[pixels].astype(np.int64) - b).max(axis=1)
         # (what lay behind may be undefined: a surface whose shader gave NaN, any colour)
         fine = (drawn & (reach <= 1.5 + delta)) | (left_out & (beside | (reach >= 0.5 - delta) | (ends <= 0.5 + delta))
                                                     & ((candidate <= steps) | (behind <= steps) | curve_shifted | under_shapes
@@ -419,8 +419,7 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
 
     # implicit curves: the curve may sit one pixel over
     curve = (kind == CURVE) | (_neighbourhood(evidence.kind.reshape(h, w), ys, xs) == CURVE).any(axis=1)
-    behind_curve = np.abs(evidence.behind[pixels].astype(np.int64) - b).max(axis=1) <= steps
-    ok |= curve & ((candidate <= steps) | ((kind == CURVE) & behind_curve))  # or left out, showing what lies behind
+    ok |= curve & ((candidate <= steps) | ((kind == CURVE) & (behind <= steps)))  # or left out, showing what lies behind
     # left out over a line or a curve that may leave the pixel out too: what lay below both
     ok |= (kind == CURVE) & (near_line | curves_cross) & _shows(evidence.below_shapes[pixels], b, steps)
     # or another curve a pixel over (each curve may sit a pixel over), also one a later curve covers
@@ -447,30 +446,25 @@ def verdict(reference, test, evidence: Evidence, subpixel_bits: int, inputs: dic
     ok |= band & ((candidate <= slack) | in_range) & (~cov_b | depth_candidate)
     # a 2D polygon's pixel in the band left out shows what was under the polygon, even where all
     # around is inside (the edge of a triangle of its winding-number fan, inside the outline)
-    ok |= band & (kind == POLYGON) & (np.abs(evidence.behind[pixels].astype(np.int64) - b).max(axis=1) <= slack)
+    ok |= band & (kind == POLYGON) & (behind <= slack)
     # else the triangle whose edge it is, shaded at the pixel (its attributes extrapolated); under
-    # blended layers, a colour between that surface's and the reference's
-    ask = band & ~ok
-    if ask.any() and evidence.surfaces is not None:
-        pick = ask[near]
-        colours, depths, valid = evidence.surfaces(pixels[near[pick]], edge_index[pick])
-        q = near[pick]
-        colours = colours.astype(np.int64)
-        layered = (evidence.layers[pixels[q]] > 0)[:, None]
-        low = np.where(layered, np.minimum(colours, a[q]), colours) - slack[q, None]
-        high = np.where(layered, np.maximum(colours, a[q]), colours) + slack[q, None]
-        depths = np.where(np.isnan(depths), za[q], depths)  # a polygon's: the depth under it
-        match = valid & ((b[q] >= low) & (b[q] <= high)).all(axis=1) & (
-            ~cov_b[q] | (np.abs(depths - zb[q]) <= depth_bound[q] + DEPTH_STEPS * 2.0 ** -24))
-        ok[q[match]] = True
-    # a line's pixel in the band of a 2D polygon's edge: the polygon drawn over it may cover it
-    ask = band_of_line & ~ok
+    # blended layers, a colour between that surface's and the reference's. A line's pixel in the
+    # band of a 2D polygon's edge may show the polygon drawn over it (not a surface under it)
+    ask = (band | band_of_line) & ~ok
     if ask.any() and evidence.surfaces is not None:
         pick = ask[near]
         q = near[pick]
         colours, depths, valid = evidence.surfaces(pixels[q], edge_index[pick])
-        over = valid & np.isnan(depths) & (np.abs(colours.astype(np.int64) - b[q]).max(axis=1) <= slack[q])
-        ok[q[over]] = True
+        polygon = np.isnan(depths)
+        valid &= polygon | ~line_pixels[q]
+        colours = colours.astype(np.int64)
+        layered = (evidence.layers[pixels[q]] > 0)[:, None]
+        low = np.where(layered, np.minimum(colours, a[q]), colours) - slack[q, None]
+        high = np.where(layered, np.maximum(colours, a[q]), colours) + slack[q, None]
+        depths = np.where(polygon, za[q], depths)  # a polygon writes no depth: the depth under it
+        match = valid & ((b[q] >= low) & (b[q] <= high)).all(axis=1) & (
+            ~cov_b[q] | (np.abs(depths - zb[q]) <= depth_bound[q] + DEPTH_STEPS * 2.0 ** -24))
+        ok[q[match]] = True
     # the alpha test: kept, the pixel shows the alpha-tested fragment; discarded, the surface of
     # a neighbour (what lies behind the cut-out), at the neighbour's depth or that extrapolated
     # by one more pixel
