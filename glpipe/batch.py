@@ -397,7 +397,17 @@ def job_key(job: SceneJob) -> str:
 
 def run_serial(jobs: Iterable[SceneJob], on_result: Callable[[SceneOutcome], None]) -> None:
     """Each scene rendered in this thread; its comparison and pictures on a second thread while
-    the next one renders. At most one finished render waits, so memory stays bounded."""
+    the next one renders. At most one finished render waits, so memory stays bounded. The
+    reference is told the batch's pixels first (numba starts at once if they pay for it)."""
+    jobs = list(jobs)
+    release = expect_pixels(sum(job_pixels(job) for job in jobs))
+    try:
+        _run_serial(jobs, on_result)
+    finally:
+        release()
+
+
+def _run_serial(jobs: list[SceneJob], on_result: Callable[[SceneOutcome], None]) -> None:
     from concurrent.futures import ThreadPoolExecutor
 
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="glpipe-finish") as worker:
@@ -426,21 +436,46 @@ class _RemoteTraceback(Exception):
         return self.text
 
 
-def _worker_main(conn, environment: dict) -> None:
-    """A worker process: take a job, send back ("ok", outcome) or ("error", exception, traceback
-    text), until told to stop (None) or the parent goes away."""
+def _worker_main(conn, environment: dict, gl: str | None = None) -> None:
+    """A worker process: import the renderers and make the GL context at once (while the parent
+    loads the scenes), then take messages until told to stop (None) or the parent goes away:
+    ("expect", pixels) the share of the batch's pixels this worker will render (kernels.expect);
+    a SceneJob, answered with ("ok", outcome) or ("error", exception, traceback text).
+
+    A thread receives the messages as they come, so the parent never waits to hand over the
+    next scene while this one renders (two big messages crossing in one pipe would each wait
+    for the other to be read)."""
+    import queue
     import signal
+    import threading
 
     for key, value in environment.items():
         os.environ.setdefault(key, value)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it ends the workers
-    while True:
-        try:
-            job = conn.recv()
-        except (EOFError, OSError):
-            return
-        if job is None:
-            return
+    inbox: queue.SimpleQueue = queue.SimpleQueue()
+    stopping = threading.Event()
+
+    def receive() -> None:
+        while True:
+            try:
+                message = conn.recv()
+            except (EOFError, OSError):
+                message = None
+            if message is None:  # told to stop, or the parent is gone: the scenes held are dropped
+                stopping.set()
+                inbox.put(None)
+                return
+            inbox.put(message)
+
+    threading.Thread(target=receive, name="glpipe-receive", daemon=True).start()
+    warm_up(gl)
+    while not stopping.is_set():
+        job = inbox.get()
+        if job is None or stopping.is_set():
+            break
+        if isinstance(job, tuple) and job[0] == "expect":
+            expect_pixels(job[1])
+            continue
         try:
             message = ("ok", run_job(job))
         except Exception as exc:  # sent to the parent, which raises it as a serial run would
@@ -448,7 +483,24 @@ def _worker_main(conn, environment: dict) -> None:
         try:
             conn.send(message)
         except (EOFError, OSError):
-            return
+            break
+    _quick_exit()
+
+
+def _quick_exit() -> None:
+    """End this worker process without tearing down its modules one by one (numba, the GL
+    context, every cached array: a fifth of a second or more that the parent would wait on);
+    the exit handlers still run, so a scratch folder is still removed."""
+    import atexit
+    import sys
+
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError, AttributeError):
+            pass
+    os._exit(0)
 
 
 def _error_message(exc: Exception) -> tuple:
@@ -473,11 +525,30 @@ def _raised(message: tuple, job: SceneJob, where: str) -> BaseException:
 
 
 def worker_environment(workers: int) -> dict:
-    """Variables for N workers sharing the cores: the CPU reference's threads and OpenMP's (FLIP's)
-    divided among them (a variable the user set is kept). OpenMP threads spin while they wait:
-    two processes each with a thread per core run FLIP three to four times slower."""
+    """Variables for N workers sharing the cores: the CPU reference's threads, OpenMP's (FLIP's)
+    and llvmpipe's divided among them (a variable the user set is kept). OpenMP threads spin
+    while they wait: two processes each with a thread per core run FLIP three to four times
+    slower. llvmpipe draws the same pixels with any number of threads."""
     share = str(max(1, (os.cpu_count() or 1) // max(1, workers)))
-    return {"GLPIPE_THREADS": share, "OMP_NUM_THREADS": share}
+    return {"GLPIPE_THREADS": share, "OMP_NUM_THREADS": share, "LP_NUM_THREADS": share}
+
+
+def job_pixels(job: SceneJob) -> int:
+    """The pixels of a job's frame (what kernels.expect is told; offscreen passes not counted)."""
+    size = job.size or (job.scene.render.size if job.scene is not None else None)
+    return int(size[0]) * int(size[1]) if size else 0
+
+
+def expect_pixels(pixels: int) -> Callable[[], None]:
+    """Tell the CPU reference how many pixels this process is about to render (kernels.expect:
+    numba starts now if they pay for it, or not at all during them); returns what to call
+    when they are rendered (kernels.release)."""
+    try:
+        from .cpu import kernels
+    except ImportError:  # noqa: BLE001  a reference that cannot load: its first scene says why
+        return lambda: None
+    kernels.expect(pixels)
+    return kernels.release
 
 
 def _died(process) -> str:
@@ -492,28 +563,39 @@ def _died(process) -> str:
     return f"exit status {code}"
 
 
+# scenes a worker holds at once: the one it renders and the next, so that it starts the next
+# the moment it sends a result, with no round trip through the parent in between
+DEPTH = 2
+
+
 class _Worker:
-    def __init__(self, context, environment):
+    """A worker process and the scenes given to it that it has not answered yet (oldest first:
+    the first is the one it renders; it takes them in order)."""
+
+    def __init__(self, context, environment: dict, gl: str | None):
         self.conn, child = context.Pipe()
-        self.process = context.Process(target=_worker_main, args=(child, environment), daemon=True,
+        self.process = context.Process(target=_worker_main, args=(child, environment, gl), daemon=True,
                                        name="glpipe-worker")
         self.process.start()
         child.close()
-        self.job: SceneJob | None = None
+        self.jobs: deque = deque()
+
+    def send(self, message) -> bool:
+        """Send a message; False when the worker is gone (its sentinel says so next)."""
+        try:
+            self.conn.send(message)
+        except (OSError, EOFError):
+            return False
+        return True
 
     def give(self, job: SceneJob) -> bool:
-        try:
-            self.conn.send(job)
-        except (OSError, EOFError):
-            return False  # it died; its sentinel says so next
-        self.job = job
+        if not self.send(job):
+            return False
+        self.jobs.append(job)
         return True
 
     def stop(self) -> None:
-        try:
-            self.conn.send(None)
-        except (OSError, EOFError):
-            pass
+        self.send(None)
 
     def close(self, wait: float) -> None:
         self.process.join(wait)
@@ -523,84 +605,131 @@ class _Worker:
         self.conn.close()
 
 
+class WorkerPool:
+    """``workers`` spawned worker processes (``spawn``: a GL context does not survive fork()),
+    each making its own GL context of kind ``gl`` as it starts. ``compare --jobs`` starts the
+    pool before it loads the scenes, so the workers import the renderers and make their
+    contexts meanwhile; run_processes then runs the jobs on them and replaces one that dies.
+    Closing (or leaving a ``with`` block) stops them."""
+
+    def __init__(self, workers: int, gl: str | None = None):
+        import multiprocessing
+
+        self.gl = gl
+        self.context = multiprocessing.get_context("spawn")
+        self.environment = worker_environment(workers)
+        self.workers: list[_Worker] = [self.spawn() for _ in range(max(1, workers))]
+
+    def spawn(self) -> _Worker:
+        return _Worker(self.context, self.environment, self.gl)
+
+    def close(self) -> None:
+        for worker in self.workers:
+            worker.stop()
+        for worker in self.workers:
+            worker.close(5.0)
+        self.workers = []
+
+    def __enter__(self) -> "WorkerPool":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
 def run_processes(jobs: Iterable[SceneJob], workers: int, on_result: Callable[[SceneOutcome], None],
-                  attempts: int = ATTEMPTS) -> None:
-    """The jobs on ``workers`` spawned processes, one scene at a time each; ``on_result`` is
-    called in this thread as each scene finishes (in the order they finish)."""
-    import multiprocessing
+                  attempts: int = ATTEMPTS, pool: WorkerPool | None = None) -> None:
+    """The jobs on ``workers`` spawned processes (those of ``pool`` when given, started
+    earlier), each holding at most DEPTH scenes; ``on_result`` is called in this thread as
+    each scene finishes (in the order they finish). A worker renders its scenes in order, so
+    one that dies died on the first it had not answered: that scene is run again elsewhere
+    (or, after ``attempts`` deaths, is that scene's error); the others it held had not started
+    and go back to the queue as they were."""
     from multiprocessing.connection import wait
 
     queue = deque(jobs)
     if not queue:
         return
-    context = multiprocessing.get_context("spawn")  # a fresh GL context per worker, none inherited
-    environment = worker_environment(workers)
+    own = pool is None
+    if own:
+        pool = WorkerPool(min(workers, len(queue)), queue[0].gl)
+    live = pool.workers
+    # each worker's share of the batch, so that it starts numba at once or not at all
+    share = ("expect", sum(job_pixels(job) for job in queue) // len(live))
+    for worker in live:
+        worker.send(share)
     tries: dict[int, int] = {}
     errors: dict[int, BaseException] = {}
-    pool = [_Worker(context, environment) for _ in range(min(workers, len(queue)))]
-
     lost = 0  # workers found dead while idle (before they were given a scene)
 
+    def replace(worker: _Worker) -> None:
+        live.remove(worker)
+        worker.close(0)
+        if queue and not errors:
+            fresh = pool.spawn()
+            fresh.send(share)
+            live.append(fresh)
+
     def fill() -> None:
-        """Give every idle worker a scene; one found dead while idle is replaced."""
+        """Give each worker a scene, and a second while there are scenes enough for every
+        worker (at the end, no scene waits behind another's); one found dead while idle is
+        replaced."""
         nonlocal lost
-        for worker in list(pool):
-            if not queue or errors:
-                return
-            if worker.job is not None:
-                continue
-            job = queue.popleft()
-            if worker.give(job):
-                continue
-            queue.appendleft(job)
-            pool.remove(worker)
-            worker.close(0)
-            lost += 1
-            if lost > 4 * workers:  # they die as they start: no scene is to blame
-                raise GlpipeError(f"--jobs: worker processes exit as they start ({_died(worker.process)})")
-            pool.append(_Worker(context, environment))
+        k = 0
+        while k < len(live):  # a replacement joins the end of the list, and is given scenes too
+            worker = live[k]
+            k += 1
+            while queue and not errors and (not worker.jobs or (len(worker.jobs) < DEPTH and len(queue) >= len(live))):
+                job = queue.popleft()
+                if worker.give(job):
+                    continue
+                queue.appendleft(job)
+                if not worker.jobs:
+                    lost += 1
+                    if lost > 4 * max(1, workers):  # they die as they start: no scene is to blame
+                        raise GlpipeError(f"--jobs: worker processes exit as they start ({_died(worker.process)})")
+                    replace(worker)
+                    k -= 1
+                break  # one with scenes in hand: its death is taken in turn below
 
     try:
         fill()
-        while any(w.job is not None for w in pool):
-            busy = [w for w in pool if w.job is not None]
+        while any(w.jobs for w in live):
+            busy = [w for w in live if w.jobs]
             ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy]))
             for worker in busy:
-                if worker.conn not in ready and worker.process.sentinel not in ready:
+                dead = worker.process.sentinel in ready
+                if worker.conn not in ready and not dead:
                     continue
-                message = None
                 try:
-                    if worker.conn.poll():
+                    while worker.jobs and worker.conn.poll():
                         message = worker.conn.recv()
+                        job = worker.jobs.popleft()
+                        if message[0] == "ok":
+                            on_result(message[1])
+                        else:
+                            errors[job.index] = _raised(message, job, "worker process")
                 except (EOFError, OSError):
-                    message = None
-                job, worker.job = worker.job, None
-                if message is not None:
-                    if message[0] == "ok":
-                        on_result(message[1])
-                    else:
-                        errors[job.index] = _raised(message, job, "worker process")
+                    dead = True
+                if not dead:
                     continue
-                # the worker died on ``job``: run it again elsewhere, or report it as the scene's error
                 worker.process.join()
-                how = _died(worker.process)
-                tries[job.index] = tries.get(job.index, 0) + 1
-                if tries[job.index] < attempts:
-                    queue.appendleft(job)
-                else:
-                    on_result(crashed_outcome(job, f"{tries[job.index]} times (the last: {how})"))
-                pool.remove(worker)
-                worker.close(0)
-                if queue and not errors:
-                    pool.append(_Worker(context, environment))
+                if worker.jobs:  # it died on the first of them; the rest had not started
+                    job = worker.jobs.popleft()
+                    queue.extendleft(reversed(worker.jobs))
+                    worker.jobs.clear()
+                    tries[job.index] = tries.get(job.index, 0) + 1
+                    if tries[job.index] < attempts:
+                        queue.appendleft(job)
+                    else:
+                        on_result(crashed_outcome(job, f"{tries[job.index]} times (the last: {_died(worker.process)})"))
+                replace(worker)
             fill()
         if errors:
             raise errors[min(errors)]
     finally:
-        for worker in pool:
-            worker.stop()
-        for worker in pool:
-            worker.close(5.0)
+        if own:
+            pool.close()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -644,7 +773,15 @@ def dask_client(address: str, workers: int):
             "distributed.admin.tick.interval": "1s",
             "distributed.admin.system-monitor.interval": "2s",
             "distributed.scheduler.work-stealing": False,
+            # the worker's memory manager polling every 100 ms to spill or pause (a scene's
+            # results are a few kB), and the scheduler's active memory manager; the nanny still
+            # ends a worker past its memory limit
+            "distributed.worker.memory.target": False,
+            "distributed.worker.memory.spill": False,
+            "distributed.worker.memory.pause": False,
+            "distributed.scheduler.active-memory-manager.start": False,
         })
+        _fork_workers_from_a_server()
         for attempt in range(2):  # a worker that starts too slowly on a busy machine: once more
             try:
                 cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
@@ -661,6 +798,38 @@ def dask_client(address: str, workers: int):
     except (OSError, TimeoutError, ValueError) as exc:
         raise GlpipeError(f"--dask {address}: cannot reach the Dask scheduler: "
                           f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+
+
+# what a LocalCluster's fork server imports once for all its workers
+FORKSERVER_PRELOAD = ["distributed", "numpy", __name__, "glpipe.compare", "glpipe.cpu.pipeline", "glpipe.gpu.renderer",
+                      "glpipe.validate"]
+
+
+def start_fork_server() -> bool:
+    """Start the fork server a LocalCluster's workers are forked from (multiprocessing's
+    forkserver), importing distributed and the renderers once for all of them, while this
+    process goes on (it imports distributed too, then loads the scenes): a worker then starts in
+    a few milliseconds, not by a new interpreter importing them again (a second of CPU each, on
+    the cores the scenes need). The server makes no GL context and starts no thread, so each
+    worker makes its own context after the fork. False where there is no forkserver (Windows):
+    the workers are spawned as before."""
+    import multiprocessing
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return False
+    from multiprocessing import forkserver
+
+    multiprocessing.get_context("forkserver").set_forkserver_preload(FORKSERVER_PRELOAD)
+    forkserver.ensure_running()
+    return True
+
+
+def _fork_workers_from_a_server() -> None:
+    """The LocalCluster's nannies start their workers from the fork server (start_fork_server)."""
+    import dask
+
+    if start_fork_server():  # running already when --dask local started it at once
+        dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"})
 
 
 # the most scenes one task carries on dask_client's LocalCluster, and the most bytes of bundles:
@@ -680,16 +849,16 @@ def dask_setup(worker) -> None:
         executor.submit(warm_up)
 
 
-def warm_up() -> None:
-    """Import what a job runs and make this thread's GL context (what a worker's first scene
-    would otherwise wait for); a failure is left to the first scene to report."""
+def warm_up(gl: str | None = None) -> None:
+    """Import what a job runs and make this thread's GL context of kind ``gl`` (what a worker's
+    first scene would otherwise wait for); a failure is left to the first scene to report."""
     try:
         from .compare import compare  # noqa: F401
         from .cpu.pipeline import render_scene  # noqa: F401
         from .gpu.renderer import get_renderer
         from .validate import spec_reference  # noqa: F401
 
-        get_renderer(None)
+        get_renderer(gl)
     except Exception:  # noqa: BLE001  the scene that needs it reports it, with its name
         pass
 
@@ -702,9 +871,18 @@ def close_dask_client(client, local: bool) -> None:
         cluster.close()
 
 
-def run_scenes(jobs: list[SceneJob]) -> list[tuple]:
+# the batches whose pixel share this process was told of (run_scenes: once per batch, not per task)
+_EXPECTED: set = set()
+
+
+def run_scenes(jobs: list[SceneJob], expected: tuple | None = None) -> list[tuple]:
     """A Dask task's scenes in turn: ("ok", outcome) for each, up to the first that raises, which
-    gives ("error", exception, traceback text) (_error_message); the rest are not run."""
+    gives ("error", exception, traceback text) (_error_message); the rest are not run.
+    ``expected``: (the batch's id, a worker's share of its pixels), told to the reference the
+    first time a task of that batch runs in this process (expect_pixels)."""
+    if expected is not None and expected[0] not in _EXPECTED:
+        _EXPECTED.add(expected[0])
+        expect_pixels(expected[1])
     out = []
     for job in jobs:
         try:
@@ -744,6 +922,9 @@ def run_dask(jobs: Iterable[SceneJob], client, on_result: Callable[[SceneOutcome
     errors: dict[int, BaseException] = {}
     running: dict = {}  # key -> the jobs of that task
     done = distributed.as_completed(with_results=True, raise_errors=False)
+    # each worker thread's share of the batch's pixels (counted as the bundles are never all
+    # made at once: from the jobs, which hold no bundle yet)
+    expected = (os.urandom(8).hex(), sum(job_pixels(job) for job in queue) // threads)
 
     def next_task(count: int) -> list[SceneJob]:
         if suspects:
@@ -770,7 +951,7 @@ def run_dask(jobs: Iterable[SceneJob], client, on_result: Callable[[SceneOutcome
         # group's size at once and queues them all
         keys = [f"glpipe_scene-{os.urandom(8).hex()}" for _ in tasks]
         if local:
-            futures = client.map(run_scenes, tasks, key=keys, pure=False, retries=0)
+            futures = client.map(run_scenes, tasks, expected=expected, key=keys, pure=False, retries=0)
         else:
             futures = client.map(run_job, [task[0].shipped() for task in tasks], key=keys, pure=False, retries=0)
         for task, future in zip(tasks, futures):

@@ -317,9 +317,24 @@ def _write_json(path, data, outputs) -> None:
 def _compare(args) -> int:
     from .scene import load_scene
 
-    with _dask_started(args) as dask:
+    with _dask_started(args) as dask, _workers_started(args, len(args.scenes)) as pool:
         scenes = [load_scene(name) for name in args.scenes]  # every input checked before any work
-        return _compare_scenes(args, list(args.scenes), scenes, dask=dask)
+        return _compare_scenes(args, list(args.scenes), scenes, dask=dask, pool=pool)
+
+
+@contextlib.contextmanager
+def _workers_started(args, count: int):
+    """With --jobs N > 1 and more than one scene to compare (and no --dask): the batch's
+    WorkerPool, started at once, so that its processes import the renderers and make their GL
+    contexts while the scenes load (or are made); stopped when the command is done. Else None."""
+    workers = args.jobs or 1
+    if args.dask or workers <= 1 or count <= 1 or not getattr(args, "compare", True):
+        yield None
+        return
+    from .batch import WorkerPool
+
+    with WorkerPool(min(workers, count), args.gl) as pool:
+        yield pool
 
 
 @contextlib.contextmanager
@@ -332,8 +347,12 @@ def _dask_started(args):
         return
     from concurrent.futures import ThreadPoolExecutor
 
-    from .batch import _distributed, close_dask_client, dask_client
+    from .batch import _distributed, close_dask_client, dask_client, start_fork_server
 
+    import importlib.util
+
+    if args.dask == "local" and importlib.util.find_spec("distributed") is not None:
+        start_fork_server()  # the workers' imports, on the other core while distributed's run here
     # imported here, before the scenes load: the worker processes start only after it, and on
     # another thread it would share the interpreter with the loading and take twice as long
     _distributed()
@@ -351,10 +370,12 @@ def _dask_started(args):
             close_dask_client(client, local=args.dask == "local")
 
 
-def _compare_scenes(args, names: list[str], scenes: list, texts: list | None = None, dask=None) -> int:
+def _compare_scenes(args, names: list[str], scenes: list, texts: list | None = None, dask=None,
+                    pool=None) -> int:
     """Compare ``scenes`` (loaded already; ``names`` as given, ``texts`` the TOML of scenes that
-    are not files) serially, on --jobs worker processes or on a --dask cluster (``dask``: the
-    future of its Client, from _dask_started), then write the pictures, --json, --junit and the
+    are not files) serially, on --jobs worker processes (``pool``: started already, from
+    _workers_started) or on a --dask cluster (``dask``: the future of its Client, from
+    _dask_started), then write the pictures, --json, --junit and the
     --report; --jsonl is written as each scene finishes."""
     from .batch import SceneJob, job_key
     from .outputs import Outputs
@@ -423,7 +444,7 @@ def _compare_scenes(args, names: list[str], scenes: list, texts: list | None = N
                     if bar.n == bar.total:
                         bar.refresh()  # the last count shown too (tqdm draws at most every 0.1 s)
 
-            _run_jobs(args, [job for job in jobs if job.index not in resumed], on_result, dask)
+            _run_jobs(args, [job for job in jobs if job.index not in resumed], on_result, dask, pool)
         finally:
             stream.close()
             if bar is not None:
@@ -459,9 +480,9 @@ def _compare_scenes(args, names: list[str], scenes: list, texts: list | None = N
     return 0 if passed else 1
 
 
-def _run_jobs(args, jobs: list, on_result, dask=None) -> None:
-    """The jobs serially, on --jobs worker processes, or on the --dask cluster (``dask``: the
-    future of its Client; _dask_started closes it)."""
+def _run_jobs(args, jobs: list, on_result, dask=None, pool=None) -> None:
+    """The jobs serially, on --jobs worker processes (those of ``pool`` when started already),
+    or on the --dask cluster (``dask``: the future of its Client; _dask_started closes it)."""
     from .batch import run_dask, run_processes, run_serial
 
     workers = args.jobs or 1
@@ -471,7 +492,7 @@ def _run_jobs(args, jobs: list, on_result, dask=None) -> None:
                 return _run_jobs(args, jobs, on_result, started)
         run_dask(jobs, dask.result(), on_result, local=args.dask == "local")
     elif workers > 1 and len(jobs) > 1:
-        run_processes(jobs, workers, on_result)
+        run_processes(jobs, workers, on_result, pool=pool)
     else:
         run_serial(jobs, on_result)
 
@@ -666,22 +687,23 @@ def _sweep(args) -> int:
     count = math.prod(len(values) for _, values in sets)
     if count > MAX_GENERATED:
         raise GlpipeError(f"--set: {count} combinations, expected at most {MAX_GENERATED}")
-    base = resolve_scene_path(args.base)
-    load_scene(base)  # the base's own errors name the base, not a variant
-    data = tomllib.loads(read_input(base, "scene file", 16 << 20).decode("utf-8"))
-    folder = Path(args.write) if args.write else base.parent
-    names, scenes, texts = [], [], []
-    for name, variant in variants(data, sets, base.stem):
-        text = to_toml(rebase_files(variant, base.parent, folder) if args.write else variant)
-        path = folder / f"{name}.toml"
-        scenes.append(parse_scene(text, path))  # a value the loader refuses: exit 2 naming the variant
-        names.append(str(path) if args.write else path.name)  # NAME.toml: a dot in a value stays in the stem
-        texts.append(text.encode("utf-8"))
-    if args.write:
-        _write_generated(folder, names, texts)
-    if not args.compare:
-        return 0
-    return _compare_scenes(args, names, scenes, texts)
+    with _workers_started(args, count) as pool:  # started while the scenes are made
+        base = resolve_scene_path(args.base)
+        load_scene(base)  # the base's own errors name the base, not a variant
+        data = tomllib.loads(read_input(base, "scene file", 16 << 20).decode("utf-8"))
+        folder = Path(args.write) if args.write else base.parent
+        names, scenes, texts = [], [], []
+        for name, variant in variants(data, sets, base.stem):
+            text = to_toml(rebase_files(variant, base.parent, folder) if args.write else variant)
+            path = folder / f"{name}.toml"
+            scenes.append(parse_scene(text, path))  # a value the loader refuses: exit 2 naming the variant
+            names.append(str(path) if args.write else path.name)  # NAME.toml: a dot in a value stays in the stem
+            texts.append(text.encode("utf-8"))
+        if args.write:
+            _write_generated(folder, names, texts)
+        if not args.compare:
+            return 0
+        return _compare_scenes(args, names, scenes, texts, pool=pool)
 
 
 def _fuzz(args) -> int:
@@ -697,7 +719,8 @@ def _fuzz(args) -> int:
         raise GlpipeError("fuzz: expected --write DIR (write the scenes), --compare (compare them), or both")
     if args.count > MAX_GENERATED:
         raise GlpipeError(f"--count: expected at most {MAX_GENERATED}, got {args.count}")
-    with tempfile.TemporaryDirectory(prefix="glpipe-fuzz-") as scratch:
+    # the workers start while the scenes are made
+    with tempfile.TemporaryDirectory(prefix="glpipe-fuzz-") as scratch, _workers_started(args, args.count) as pool:
         folder = Path(args.write) if args.write else Path(scratch)
         _make_folder(folder)
         _write_volume_file(folder, VOLUME_FILE, _write_volume)  # the scenes' volume texture, beside them
@@ -720,7 +743,7 @@ def _fuzz(args) -> int:
               "loader (its rules, not findings)", file=sys.stderr)
         if not args.compare or not scenes:
             return 0
-        return _compare_scenes(args, names, scenes, texts)
+        return _compare_scenes(args, names, scenes, texts, pool=pool)
 
 
 def _write_volume_file(folder: Path, name: str, write) -> None:

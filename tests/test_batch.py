@@ -146,6 +146,53 @@ def test_a_scene_that_crashes_its_worker_is_that_scenes_error(corpus, tmp_path):
     assert cases[str(corpus / "crash.toml")][0][0] == "error" and cases[str(corpus / "phong_sphere.toml")] == []
 
 
+def _jobs(corpus, names):
+    from glpipe.batch import SceneJob
+    from glpipe.scene import load_scene
+    from glpipe.tolerances import DEFAULT
+
+    return [SceneJob(k, name, name, DEFAULT, "tolerance", (24, 24), scene=load_scene(corpus / f"{name}.toml"))
+            for k, name in enumerate(names)]
+
+
+@pytest.mark.parametrize("first", ["killonce", "crash"])
+def test_a_worker_that_dies_holding_two_scenes_is_blamed_for_the_first_only(first, corpus, tmp_path, monkeypatch):
+    """One worker holds two scenes (the one it renders and the next): when it dies on the first,
+    that one is tried again (or, dying every time, is its error after two tries) and the second,
+    never started, goes back to the queue untried: each other scene is rendered exactly once."""
+    from glpipe.batch import run_processes
+
+    env, marks = hook_env(tmp_path)
+    for key, value in env.items():  # the spawned workers inherit them; this process is started already
+        monkeypatch.setenv(key, value)
+    names = [first, "phong_sphere", "textured_mesh", "volume_box"]
+    outcomes = []
+    run_processes(_jobs(corpus, names), 1, outcomes.append)
+    rendered = (marks / "rendered.log").read_text().split()
+    assert sorted(rendered) == sorted(names + [first])  # the first twice, every other once
+    assert rendered[:2] == [first, first]  # the held second scene waited for the first's retry
+    by_name = {o.name: o for o in outcomes}
+    assert sorted(by_name) == sorted(names)
+    if first == "crash":
+        assert by_name["crash"].error and "2 times" in by_name["crash"].error
+    else:
+        assert by_name["killonce"].error is None and by_name["killonce"].metrics["passed"]
+    assert all(by_name[n].error is None for n in names[1:])
+
+
+def test_a_scene_that_fails_to_load_stops_the_started_workers_before_any_work(corpus, tmp_path):
+    """--jobs starts its workers before the scenes load; a scene the loader refuses still exits
+    2 with one line naming it, no scene is rendered and nothing is written."""
+    env, marks = hook_env(tmp_path)
+    bad = tmp_path / "bad.toml"
+    bad.write_text((corpus / "phong_sphere.toml").read_text() + "\n[camera]\nfov_y = 400\n")
+    result = run_cli("compare", corpus / "phong_sphere.toml", corpus / "volume_box.toml", bad, *SIZE, "--jobs", "2",
+                     "--json", tmp_path / "m.json", env=env)
+    assert result.returncode == 2, result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and "bad.toml" in result.stderr
+    assert not (marks / "rendered.log").exists() and not (tmp_path / "m.json").exists()
+
+
 def test_dask_local_cluster_gives_the_serial_results_through_killed_and_crashed_workers(serial, corpus, tmp_path):
     """A real LocalCluster of 2 worker processes, 16 scenes, the first tasks two scenes each:
     one worker killed mid-task (its scenes are run again, one a task), one scene that kills

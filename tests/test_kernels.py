@@ -516,6 +516,32 @@ def test_kernels_come_on_by_themselves_once_enough_pixels_are_rendered(monkeypat
         kernels.use(saved)
 
 
+def test_a_batch_says_at_its_start_whether_the_kernels_pay(monkeypatch):
+    """kernels.expect: a batch of at least AUTO_PIXELS turns them on before its first render; a
+    smaller one holds them off however many pixels it turns out to render, until release()
+    (two --jobs workers each paid numba's start near their end); GLPIPE_KERNELS still rules."""
+    monkeypatch.setitem(kernels._state, "pixels", 0)
+    monkeypatch.setitem(kernels._state, "held", False)
+    saved = kernels.use(None)
+    try:
+        monkeypatch.delenv("GLPIPE_KERNELS", raising=False)
+        assert kernels.expect(kernels.AUTO_PIXELS) and kernels.enabled()
+        kernels.use(None)
+        assert not kernels.expect(kernels.AUTO_PIXELS - 1)
+        kernels.note_render(10 * kernels.AUTO_PIXELS)
+        assert not kernels.enabled()  # held: without expect, this count turns them on
+        kernels.release()
+        assert kernels.enabled()
+        kernels.use(None)
+        monkeypatch.setenv("GLPIPE_KERNELS", "0")
+        assert not kernels.expect(10 * kernels.AUTO_PIXELS)
+        monkeypatch.setenv("GLPIPE_KERNELS", "1")
+        assert kernels.expect(0)
+    finally:
+        kernels.use(saved)
+        kernels.release()
+
+
 @pytest.mark.parametrize("name", ["texture_perspective", "bump_sphere", "transparency", "primitives"])
 def test_spec_verdict_is_the_same_with_and_without_kernels(name, gpu, numpy_only):
     """compare --mode spec's evidence comes from the reference's draws, and its candidates from

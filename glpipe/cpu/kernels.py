@@ -23,7 +23,8 @@ import os
 # (measured: ~1.5 s to start; the kernels save ~0.2 s per million pixels of a lit sphere)
 AUTO_PIXELS = 8_000_000
 
-_state: dict = {"pixels": 0}
+# pixels: rendered so far; held: a batch too small to pay for the kernels is being rendered (expect)
+_state: dict = {"pixels": 0, "held": False}
 
 
 def enabled() -> bool:
@@ -31,10 +32,29 @@ def enabled() -> bool:
     on = _state.get("enabled")
     if on is None:
         setting = os.environ.get("GLPIPE_KERNELS", "")
-        if setting == "0" or (setting != "1" and _state["pixels"] < AUTO_PIXELS):
+        if setting == "0" or (setting != "1" and (_state["held"] or _state["pixels"] < AUTO_PIXELS)):
             return False
         on = _state["enabled"] = _compile() is not None
     return on
+
+
+def expect(pixels: int) -> bool:
+    """This process is about to render a batch of about ``pixels`` pixels with the reference
+    (its frames: a caller that knows no more counts no offscreen pass). With GLPIPE_KERNELS
+    unset and no choice made yet: at least AUTO_PIXELS turns the kernels on now (numba starts
+    before the first render, not partway through); fewer holds them off until :func:`release`
+    (a worker process of one batch never releases). Returns whether the kernels are on."""
+    if "enabled" not in _state and os.environ.get("GLPIPE_KERNELS", "") not in ("0", "1"):
+        if pixels >= AUTO_PIXELS:
+            _state["enabled"] = _compile() is not None
+        else:
+            _state["held"] = True
+    return enabled()
+
+
+def release() -> None:
+    """The batch told of by :func:`expect` is done: the usual rule (AUTO_PIXELS) again."""
+    _state["held"] = False
 
 
 def note_render(pixels: int) -> None:
