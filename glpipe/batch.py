@@ -440,6 +440,7 @@ def _worker_main(conn, environment: dict, gl: str | None = None) -> None:
     """A worker process: import the renderers and make the GL context at once (while the parent
     loads the scenes), then take messages until told to stop (None) or the parent goes away:
     ("expect", pixels) the share of the batch's pixels this worker will render (kernels.expect);
+    ("meshes", {load_mesh's arguments: Mesh}) the mesh files the parent parsed (meshes.hand_over);
     a SceneJob, answered with ("ok", outcome) or ("error", exception, traceback text).
 
     A thread receives the messages as they come, so the parent never waits to hand over the
@@ -475,6 +476,11 @@ def _worker_main(conn, environment: dict, gl: str | None = None) -> None:
             break
         if isinstance(job, tuple) and job[0] == "expect":
             expect_pixels(job[1])
+            continue
+        if isinstance(job, tuple) and job[0] == "meshes":
+            from .meshes import hand_over
+
+            hand_over(job[1])
             continue
         try:
             message = ("ok", run_job(job))
@@ -537,6 +543,19 @@ def job_pixels(job: SceneJob) -> int:
     """The pixels of a job's frame (what kernels.expect is told; offscreen passes not counted)."""
     size = job.size or (job.scene.render.size if job.scene is not None else None)
     return int(size[0]) * int(size[1]) if size else 0
+
+
+def parsed_meshes(jobs: Iterable[SceneJob]) -> dict:
+    """The mesh files the jobs' scenes name, parsed ({load_mesh's arguments: Mesh}): loading a
+    scene parsed them in this process already, so these are its cached meshes, for workers to
+    take instead of importing trimesh (half a second) and parsing the files again."""
+    found: dict = {}
+    for job in jobs:
+        for obj in job.scene.objects if job.scene is not None else ():
+            key = (obj.mesh, obj.params, obj.mesh_path, obj.winding)
+            if obj.mesh_object is None and obj.mesh_path is not None and key not in found:
+                found[key] = obj.load_mesh()
+    return found
 
 
 def expect_pixels(pixels: int) -> Callable[[], None]:
@@ -654,10 +673,14 @@ def run_processes(jobs: Iterable[SceneJob], workers: int, on_result: Callable[[S
     if own:
         pool = WorkerPool(min(workers, len(queue)), queue[0].gl)
     live = pool.workers
-    # each worker's share of the batch, so that it starts numba at once or not at all
+    # each worker's share of the batch, so that it starts numba at once or not at all, and the
+    # mesh files this process parsed as it loaded the scenes
     share = ("expect", sum(job_pixels(job) for job in queue) // len(live))
+    meshes = parsed_meshes(queue)
     for worker in live:
         worker.send(share)
+        if meshes:
+            worker.send(("meshes", meshes))
     tries: dict[int, int] = {}
     errors: dict[int, BaseException] = {}
     lost = 0  # workers found dead while idle (before they were given a scene)
@@ -668,6 +691,8 @@ def run_processes(jobs: Iterable[SceneJob], workers: int, on_result: Callable[[S
         if queue and not errors:
             fresh = pool.spawn()
             fresh.send(share)
+            if meshes:
+                fresh.send(("meshes", meshes))
             live.append(fresh)
 
     def fill() -> None:

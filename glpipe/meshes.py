@@ -346,9 +346,24 @@ def validate_params(mesh: str, table) -> tuple:
     return tuple(out)
 
 
+# meshes another process parsed already, by load_mesh's arguments: a batch's worker process is
+# handed the mesh files its parent loaded with the scenes (hand_over), so that it does not import
+# trimesh and parse them again
+_HANDED_OVER: dict[tuple, "Mesh"] = {}
+
+
+def hand_over(meshes: dict[tuple, "Mesh"]) -> None:
+    """Take meshes parsed by another process: {(name, params, path, winding): Mesh}, as
+    load_mesh's arguments; load_mesh returns them instead of reading their files."""
+    _HANDED_OVER.update(meshes)
+
+
 @functools.lru_cache(maxsize=64)
 def load_mesh(name: str, params: tuple = (), path: Path | None = None, winding: str = "auto") -> Mesh:
     """The mesh for a primitive name and its params, or for a mesh file; cached by arguments."""
+    handed = _HANDED_OVER.get((name, params, path, winding))
+    if handed is not None:
+        return handed
     if path is None:
         builder, _ = PRIMITIVES[name]
         mesh = builder(**dict(params))

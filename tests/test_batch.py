@@ -180,6 +180,44 @@ def test_a_worker_that_dies_holding_two_scenes_is_blamed_for_the_first_only(firs
     assert all(by_name[n].error is None for n in names[1:])
 
 
+MODULES_HOOK = """
+import os, sys
+import glpipe.batch as batch
+_run_job = batch.run_job
+def run_job(job):
+    outcome = _run_job(job)
+    with open(os.path.join(os.environ["GLPIPE_TEST_MARKS"], "modules.log"), "a") as log:
+        log.write(f"{job.stem} {'trimesh' in sys.modules}\\n")
+    return outcome
+batch.run_job = run_job
+"""
+
+
+def test_workers_take_the_meshes_the_parent_parsed(corpus, tmp_path, monkeypatch):
+    """The parent parsed the scenes' mesh files as it loaded them; its workers are handed those
+    meshes, so they never import trimesh nor read the files, and render what a serial run does."""
+    from glpipe.batch import run_processes, run_serial
+
+    hook = tmp_path / "hook"
+    hook.mkdir()
+    (hook / "sitecustomize.py").write_text(MODULES_HOOK)
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    monkeypatch.setenv("PYTHONPATH", str(hook))
+    monkeypatch.setenv("GLPIPE_TEST_MARKS", str(marks))
+    names = ["textured_mesh", "phong_sphere", "textured_mesh"]
+    jobs = _jobs(corpus, names)
+    assert all(o.mesh_path is None or o.mesh_path.suffix == ".obj" for o in jobs[0].scene.objects)
+    got, want = [], []
+    run_processes(jobs, 2, got.append)
+    run_serial(jobs, want.append)
+    lines = (marks / "modules.log").read_text().split("\n")
+    assert sorted(l for l in lines if l) == ["phong_sphere False", "textured_mesh False", "textured_mesh False"]
+    for outcome in got + want:
+        outcome.metrics.pop("seconds")
+    assert sorted((o.index, o.metrics) for o in got) == sorted((o.index, o.metrics) for o in want)
+
+
 def test_a_scene_that_fails_to_load_stops_the_started_workers_before_any_work(corpus, tmp_path):
     """--jobs starts its workers before the scenes load; a scene the loader refuses still exits
     2 with one line naming it, no scene is rendered and nothing is written."""
