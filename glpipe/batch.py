@@ -81,6 +81,8 @@ class SceneJob:
     composite  the image suffixes (".png", ".jpg", ...) the composite is encoded as
     thumbs     whether the report's thumbnails are encoded too
     text       the scene's TOML when it is no file (a sweep's variant), else None
+    meshes     with a bundle: each object's mesh file as this process parsed it (None for a
+               primitive), so that the worker need not import trimesh and parse it again
     """
 
     index: int
@@ -95,6 +97,7 @@ class SceneJob:
     scene: Any = None
     bundle: SceneBundle | None = None
     text: bytes | None = None
+    meshes: tuple = ()
 
     def shipped(self) -> "SceneJob":
         """This job with its scene's files as a bundle of bytes, for a worker without this file
@@ -104,7 +107,10 @@ class SceneJob:
 
         if self.bundle is not None:
             return self
-        return dataclasses.replace(self, text=None, bundle=bundle_scene(self.scene, self.text))
+        meshes = tuple(obj.load_mesh() if obj.mesh_object is None and obj.mesh_path is not None else None
+                       for obj in self.scene.objects)  # parsed as the scene loaded: cached here
+        return dataclasses.replace(self, text=None, bundle=bundle_scene(self.scene, self.text),
+                                   meshes=meshes if any(m is not None for m in meshes) else ())
 
 
 @dataclass
@@ -147,6 +153,11 @@ def job_scene(job: SceneJob):
 
             # its path too: where the scene file lies in the bundle, as given or not
             scene = dataclasses.replace(relocated(scene, Path(bundle.origin), folder), path=folder / bundle.scene)
+            if job.meshes:  # the client's parsed mesh files, under their paths here
+                from .meshes import hand_over
+
+                hand_over({(obj.mesh, obj.params, obj.mesh_path, obj.winding): mesh
+                           for obj, mesh in zip(scene.objects, job.meshes) if mesh is not None})
         else:
             from .scene import parse_scene
 

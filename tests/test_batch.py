@@ -195,7 +195,9 @@ batch.run_job = run_job
 
 def test_workers_take_the_meshes_the_parent_parsed(corpus, tmp_path, monkeypatch):
     """The parent parsed the scenes' mesh files as it loaded them; its workers are handed those
-    meshes, so they never import trimesh nor read the files, and render what a serial run does."""
+    meshes (a --jobs worker as a message, a Dask task's bundle with its scene, under the paths
+    it unpacked the files to), so they never import trimesh nor parse the files, and render what
+    a serial run does."""
     from glpipe.batch import run_processes, run_serial
 
     hook = tmp_path / "hook"
@@ -213,9 +215,17 @@ def test_workers_take_the_meshes_the_parent_parsed(corpus, tmp_path, monkeypatch
     run_serial(jobs, want.append)
     lines = (marks / "modules.log").read_text().split("\n")
     assert sorted(l for l in lines if l) == ["phong_sphere False", "textured_mesh False", "textured_mesh False"]
-    for outcome in got + want:
-        outcome.metrics.pop("seconds")
-    assert sorted((o.index, o.metrics) for o in got) == sorted((o.index, o.metrics) for o in want)
+    (marks / "modules.log").unlink()
+    shipped = [job.shipped() for job in jobs]
+    assert shipped[0].meshes and shipped[0].bundle and not shipped[1].meshes
+    run_processes(shipped, 1, got.append)  # a bundle unpacked in the worker, as on Dask
+    lines = (marks / "modules.log").read_text().split("\n")
+    assert sorted(l for l in lines if l) == ["phong_sphere False", "textured_mesh False", "textured_mesh False"]
+
+    def results(outcomes):
+        return sorted((o.index, {k: v for k, v in o.metrics.items() if k != "seconds"}) for o in outcomes)
+
+    assert results(got) == results(want + want)
 
 
 def test_a_scene_that_fails_to_load_stops_the_started_workers_before_any_work(corpus, tmp_path):
