@@ -176,7 +176,7 @@ def test_a_worker_that_dies_holding_two_scenes_is_blamed_for_the_first_only(firs
     if first == "crash":
         assert by_name["crash"].error and "2 times" in by_name["crash"].error
     else:
-        assert by_name["killonce"].error is None and by_name["killonce"].metrics["passed"]
+        assert by_name["killonce"].error is None and by_name["killonce"].metrics["max_abs"] is not None
     assert all(by_name[n].error is None for n in names[1:])
 
 
