@@ -856,7 +856,10 @@ def start_fork_server() -> bool:
     from multiprocessing import forkserver
 
     multiprocessing.get_context("forkserver").set_forkserver_preload(FORKSERVER_PRELOAD)
-    forkserver.ensure_running()
+    try:
+        forkserver.ensure_running()
+    except OSError:  # no server could be started here: the workers are spawned instead
+        return False
     return True
 
 
