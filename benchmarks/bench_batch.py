@@ -111,6 +111,13 @@ def main(argv=None) -> int:
         print(f"{way:<28} {wall:>8.1f} {serial / wall:>9.2f} {work:>8.1f} {overhead:>18.0f} {fixed:>8.2f} "
               f"{per_scene * 1000:>9.1f}")
     jobs, dask = (table[w] for w in list(ways)[1:])
+    # the ways ran in turn within each round, so a round's ratios share the machine's speed then
+    # (it moves by tens of percent from minute to minute here): their median and spread too
+    per_round = [(s / j, d / j) for s, j, d in zip(table["serial"]["walls"], jobs["walls"], dask["walls"])]
+    for k, label in ((0, "--jobs x serial"), (1, "Dask / --jobs")):
+        values = sorted(r[k] for r in per_round)
+        print(f"{label}, round by round: median {statistics.median(values):.2f} "
+              f"(from {values[0]:.2f} to {values[-1]:.2f})")
     print(f"Dask / --jobs wall: {dask['wall'] / jobs['wall']:.3f}  (distributed path: "
           f"{(dask['wall'] - jobs['wall']) / args.count * 1000:+.0f} ms a scene over --jobs, cluster start included; "
           f"{dask['fixed'] - jobs['fixed']:+.2f} s fixed (start and close), "
@@ -118,6 +125,7 @@ def main(argv=None) -> int:
     print(f"metrics identical in every way: {'yes' if same else 'NO'}")
     if args.json:
         Path(args.json).write_text(json.dumps({"count": args.count, "size": args.size, "table": table,
+                                               "per_round": per_round,
                                                "load_before": load_before, "load_after": load_after,
                                                "identical": same}, indent=2))
     return 0 if same else 1
