@@ -9,8 +9,8 @@ construction; only where it runs differs:
 ``run_serial``     in this process, the comparison and pictures of one scene on a second thread
                    while the next scene renders (the way compare has always worked)
 ``run_processes``  N spawned worker processes, each with its own GL context (a context does not
-                   survive ``fork()``); one scene at a time per worker, so a worker that dies is
-                   known to have died on that scene
+                   survive ``fork()``), each holding two scenes and rendering them in order, so a
+                   worker that dies is known to have died on the first
 ``run_dask``       a ``dask.distributed`` cluster (``"local"`` starts a LocalCluster); the scene
                    file and its assets travel with the task as bytes (:class:`SceneBundle`), and
                    a worker writes each distinct set of asset files once (:class:`AssetFolders`);
@@ -18,8 +18,9 @@ construction; only where it runs differs:
 
 Nothing is lost: a scene whose worker dies is run again on another worker; a scene on which
 workers die ``ATTEMPTS`` times is that scene's error (:func:`crashed_outcome`; a death in a
-task of several scenes counts for each of them), and the batch goes on. A Python exception inside a job stops the batch as it does in a serial run: the
-error of the first such scene (in the given order) is raised in the caller.
+task of several scenes counts for each of them), and the batch goes on. A Python exception
+inside a job stops the batch as it does in a serial run: the error of the first such scene (in
+the given order) is raised in the caller.
 """
 from __future__ import annotations
 
@@ -107,7 +108,7 @@ class SceneJob:
 
         if self.bundle is not None:
             return self
-        meshes = tuple(obj.load_mesh() if obj.mesh_object is None and obj.mesh_path is not None else None
+        meshes = tuple(obj.load_mesh() if obj.mesh_file_key else None
                        for obj in self.scene.objects)  # parsed as the scene loaded: cached here
         return dataclasses.replace(self, text=None, bundle=bundle_scene(self.scene, self.text),
                                    meshes=meshes if any(m is not None for m in meshes) else ())
@@ -156,8 +157,7 @@ def job_scene(job: SceneJob):
             if job.meshes:  # the client's parsed mesh files, under their paths here
                 from .meshes import hand_over
 
-                hand_over({(obj.mesh, obj.params, obj.mesh_path, obj.winding): mesh
-                           for obj, mesh in zip(scene.objects, job.meshes) if mesh is not None})
+                hand_over({obj.mesh_file_key: mesh for obj, mesh in zip(scene.objects, job.meshes) if mesh is not None})
         else:
             from .scene import parse_scene
 
@@ -563,8 +563,8 @@ def parsed_meshes(jobs: Iterable[SceneJob]) -> dict:
     found: dict = {}
     for job in jobs:
         for obj in job.scene.objects if job.scene is not None else ():
-            key = (obj.mesh, obj.params, obj.mesh_path, obj.winding)
-            if obj.mesh_object is None and obj.mesh_path is not None and key not in found:
+            key = obj.mesh_file_key
+            if key and key not in found:
                 found[key] = obj.load_mesh()
     return found
 
@@ -687,11 +687,16 @@ def run_processes(jobs: Iterable[SceneJob], workers: int, on_result: Callable[[S
     # each worker's share of the batch, so that it starts numba at once or not at all, and the
     # mesh files this process parsed as it loaded the scenes
     share = ("expect", sum(job_pixels(job) for job in queue) // len(live))
-    meshes = parsed_meshes(queue)
-    for worker in live:
+    meshes = ("meshes", parsed_meshes(queue))
+
+    def brief(worker: _Worker) -> _Worker:
         worker.send(share)
-        if meshes:
-            worker.send(("meshes", meshes))
+        if meshes[1]:
+            worker.send(meshes)
+        return worker
+
+    for worker in live:
+        brief(worker)
     tries: dict[int, int] = {}
     errors: dict[int, BaseException] = {}
     lost = 0  # workers found dead while idle (before they were given a scene)
@@ -700,11 +705,7 @@ def run_processes(jobs: Iterable[SceneJob], workers: int, on_result: Callable[[S
         live.remove(worker)
         worker.close(0)
         if queue and not errors:
-            fresh = pool.spawn()
-            fresh.send(share)
-            if meshes:
-                fresh.send(("meshes", meshes))
-            live.append(fresh)
+            live.append(brief(pool.spawn()))
 
     def fill() -> None:
         """Give each worker a scene, and a second while there are scenes enough for every

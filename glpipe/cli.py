@@ -345,11 +345,10 @@ def _dask_started(args):
     if not args.dask or not getattr(args, "compare", True):
         yield None
         return
+    import importlib.util
     from concurrent.futures import ThreadPoolExecutor
 
     from .batch import _distributed, close_dask_client, dask_client, start_fork_server
-
-    import importlib.util
 
     if args.dask == "local" and importlib.util.find_spec("distributed") is not None:
         start_fork_server()  # the workers' imports, on the other core while distributed's run here

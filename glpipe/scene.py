@@ -159,6 +159,14 @@ class SceneObject:
     mesh_object: Any = None
     winding: str = _d("objects.winding")
 
+    @property
+    def mesh_file_key(self) -> tuple | None:
+        """load_mesh's arguments for a mesh file (what meshes.hand_over files it under), None
+        for a primitive or a mesh given as data."""
+        if self.mesh_object is not None or self.mesh_path is None:
+            return None
+        return (self.mesh, self.params, self.mesh_path, self.winding)
+
     def load_mesh(self):
         """The object's :class:`glpipe.meshes.Mesh`, cached across renders."""
         if self.mesh_object is not None:
