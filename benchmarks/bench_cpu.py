@@ -24,7 +24,7 @@ import time
 import tracemalloc
 from pathlib import Path
 
-# the compiled kernels from the first render (by default they wait for 8M pixels, see
+# the compiled kernels from the first render (by default they wait for 3M pixels, see
 # glpipe/cpu/kernels.py); the first render's cost is printed apart where it is measured
 os.environ.setdefault("GLPIPE_KERNELS", "1")
 ROOT = Path(__file__).resolve().parents[1]

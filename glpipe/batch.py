@@ -16,6 +16,9 @@ construction; only where it runs differs:
                    a worker writes each distinct set of asset files once (:class:`AssetFolders`);
                    on the LocalCluster a task carries up to CHUNK scenes
 
+The jobs may be any iterable, made as they are taken (:class:`JobFeed`): the command line loads
+each scene as its job is taken, so the workers render the first while the rest load.
+
 Nothing is lost: a scene whose worker dies is run again on another worker; a scene on which
 workers die ``ATTEMPTS`` times is that scene's error (:func:`crashed_outcome`; a death in a
 task of several scenes counts for each of them), and the batch goes on. A Python exception
@@ -212,7 +215,7 @@ class AssetFolders:
         digest = bundle.assets_digest()
         with self._lock:
             folder = self._folders.pop(digest, None)
-            if folder is None:
+            if folder is None or not folder.is_dir():  # or removed meanwhile (with its Dask worker's scratch)
                 folder = self._root_folder() / digest
                 if folder.exists():  # not one of ours (a root found again): written anew
                     import shutil
@@ -556,17 +559,52 @@ def job_pixels(job: SceneJob) -> int:
     return int(size[0]) * int(size[1]) if size else 0
 
 
-def parsed_meshes(jobs: Iterable[SceneJob]) -> dict:
-    """The mesh files the jobs' scenes name, parsed ({load_mesh's arguments: Mesh}): loading a
-    scene parsed them in this process already, so these are its cached meshes, for workers to
-    take instead of importing trimesh (half a second) and parsing the files again."""
-    found: dict = {}
-    for job in jobs:
-        for obj in job.scene.objects if job.scene is not None else ():
-            key = obj.mesh_file_key
-            if key and key not in found:
-                found[key] = obj.load_mesh()
-    return found
+class JobFeed:
+    """A batch's jobs as they are made: the command line loads each scene as its job is pulled,
+    so that run_processes and run_dask start the workers on the first scenes while the rest
+    load. ``queue`` holds the jobs made and not yet handed out; ``done`` says the last is made;
+    ``pixels`` counts the frames made so far (job_pixels)."""
+
+    def __init__(self, jobs: Iterable[SceneJob]):
+        import operator
+
+        self.expected = operator.length_hint(jobs, 0)  # how many jobs are coming, where known
+        self._source = iter(jobs)
+        self.queue: deque = deque()
+        self.done = False
+        self.made = 0
+        self.pixels = 0
+
+    def left(self) -> int:
+        """The jobs not handed out yet: those in ``queue`` and those still to be made (as far as
+        ``expected`` says)."""
+        return len(self.queue) + (0 if self.done else max(0, self.expected - self.made))
+
+    def pull(self) -> bool:
+        """Make the next job (onto ``queue``); False when there are no more. A scene that cannot
+        load raises here (GlpipeError), and the caller stops its workers."""
+        if self.done:
+            return False
+        try:
+            job = next(self._source)
+        except StopIteration:
+            self.done = True
+            return False
+        self.queue.append(job)
+        self.made += 1
+        self.pixels += job_pixels(job)
+        return True
+
+    def share(self, workers: int) -> int | None:
+        """Each of ``workers`` workers' share of the batch's pixels (what kernels.expect is told)
+        once it is known: when the last job is made, or before, once the jobs made so far are
+        enough for the kernels to pay (AUTO_PIXELS; the share can then only grow). None before."""
+        share = self.pixels // max(1, workers)
+        if self.done:
+            return share
+        from .cpu.kernels import AUTO_PIXELS
+
+        return share if share >= AUTO_PIXELS else None
 
 
 def expect_pixels(pixels: int) -> Callable[[], None]:
@@ -609,6 +647,8 @@ class _Worker:
         self.process.start()
         child.close()
         self.jobs: deque = deque()
+        self.meshes: set = set()  # the mesh files handed over to it (load_mesh's arguments)
+        self.told = False  # of its share of the batch's pixels
 
     def send(self, message) -> bool:
         """Send a message; False when the worker is gone (its sentinel says so next)."""
@@ -619,6 +659,16 @@ class _Worker:
         return True
 
     def give(self, job: SceneJob) -> bool:
+        """Send a job, after the mesh files its scene names that this worker lacks (parsed here
+        as the scene loaded: the worker need not import trimesh and parse them again)."""
+        meshes = {}
+        for obj in job.scene.objects if job.scene is not None else ():
+            key = obj.mesh_file_key
+            if key and key not in self.meshes:
+                meshes[key] = obj.load_mesh()
+        if meshes and not self.send(("meshes", meshes)):
+            return False
+        self.meshes.update(meshes)
         if not self.send(job):
             return False
         self.jobs.append(job)
@@ -674,29 +724,28 @@ def run_processes(jobs: Iterable[SceneJob], workers: int, on_result: Callable[[S
     each scene finishes (in the order they finish). A worker renders its scenes in order, so
     one that dies died on the first it had not answered: that scene is run again elsewhere
     (or, after ``attempts`` deaths, is that scene's error); the others it held had not started
-    and go back to the queue as they were."""
+    and go back to the queue as they were. The next job is made (a scene loads) whenever no
+    worker has an answer waiting; an error making one (a scene that cannot load) is raised
+    here, before the error of any job."""
     from multiprocessing.connection import wait
 
-    queue = deque(jobs)
-    if not queue:
+    feed = JobFeed(jobs)
+    queue = feed.queue
+    if not feed.pull():
         return
     own = pool is None
     if own:
-        pool = WorkerPool(min(workers, len(queue)), queue[0].gl)
+        pool = WorkerPool(min(workers, max(feed.expected, 1)) if feed.expected else workers, queue[0].gl)
     live = pool.workers
-    # each worker's share of the batch, so that it starts numba at once or not at all, and the
-    # mesh files this process parsed as it loaded the scenes
-    share = ("expect", sum(job_pixels(job) for job in queue) // len(live))
-    meshes = ("meshes", parsed_meshes(queue))
 
     def brief(worker: _Worker) -> _Worker:
-        worker.send(share)
-        if meshes[1]:
-            worker.send(meshes)
+        """Tell the worker its share of the batch, once known, so that it starts numba at once
+        or not at all (JobFeed.share)."""
+        share = None if worker.told else feed.share(len(live))
+        if share is not None:
+            worker.told = worker.send(("expect", share))
         return worker
 
-    for worker in live:
-        brief(worker)
     tries: dict[int, int] = {}
     errors: dict[int, BaseException] = {}
     lost = 0  # workers found dead while idle (before they were given a scene)
@@ -704,7 +753,7 @@ def run_processes(jobs: Iterable[SceneJob], workers: int, on_result: Callable[[S
     def replace(worker: _Worker) -> None:
         live.remove(worker)
         worker.close(0)
-        if queue and not errors:
+        if (queue or not feed.done) and not errors:
             live.append(brief(pool.spawn()))
 
     def fill() -> None:
@@ -716,7 +765,8 @@ def run_processes(jobs: Iterable[SceneJob], workers: int, on_result: Callable[[S
         while k < len(live):  # a replacement joins the end of the list, and is given scenes too
             worker = live[k]
             k += 1
-            while queue and not errors and (not worker.jobs or (len(worker.jobs) < DEPTH and len(queue) >= len(live))):
+            while queue and not errors and (not worker.jobs or (len(worker.jobs) < DEPTH and
+                                                                (len(queue) >= len(live) or not feed.done))):
                 job = queue.popleft()
                 if worker.give(job):
                     continue
@@ -730,10 +780,23 @@ def run_processes(jobs: Iterable[SceneJob], workers: int, on_result: Callable[[S
                 break  # one with scenes in hand: its death is taken in turn below
 
     try:
-        fill()
-        while any(w.jobs for w in live):
+        for worker in live:
+            brief(worker)
+        while True:
+            fill()
             busy = [w for w in live if w.jobs]
-            ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy]))
+            if not feed.done:
+                # the next scene loads while the workers render; their answers are taken between
+                ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout=0))
+                if not ready:
+                    feed.pull()
+                    for worker in live:
+                        brief(worker)
+                    continue
+            elif not busy:
+                break
+            else:
+                ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy]))
             for worker in busy:
                 dead = worker.process.sentinel in ready
                 if worker.conn not in ready and not dead:
@@ -920,7 +983,7 @@ def run_scenes(jobs: list[SceneJob], expected: tuple | None = None) -> list[tupl
     gives ("error", exception, traceback text) (_error_message); the rest are not run.
     ``expected``: (the batch's id, a worker's share of its pixels), told to the reference the
     first time a task of that batch runs in this process (expect_pixels)."""
-    if expected is not None and expected[0] not in _EXPECTED:
+    if expected is not None and expected[0] not in _EXPECTED:  # None: not known yet when sent
         _EXPECTED.add(expected[0])
         expect_pixels(expected[1])
     out = []
@@ -950,11 +1013,16 @@ def run_dask(jobs: Iterable[SceneJob], client, on_result: Callable[[SceneOutcome
     worker dies fails at once; this function counts it as a death on each of its scenes and
     runs them again one scene a task, so that a later death is known to be that scene's: a
     scene on which workers die ``attempts`` times is that scene's error. The bundles of a
-    thousand scenes are never all in memory at once."""
+    thousand scenes are never all in memory at once.
+
+    The jobs are made as they are taken: while they still are, a window the scheduler queues
+    goes out as soon as enough have been made, and finished tasks are taken between the jobs
+    made."""
     distributed = _distributed()
     from distributed.scheduler import KilledWorker
 
-    queue = deque(jobs)
+    feed = JobFeed(jobs)
+    queue = feed.queue
     suspects: deque = deque()  # scenes of a task whose worker died: from now on one a task
     threads = max(1, sum(client.nthreads().values()))
     least = 2 * threads + 2  # the scheduler queues a group of more tasks than twice its threads
@@ -962,9 +1030,12 @@ def run_dask(jobs: Iterable[SceneJob], client, on_result: Callable[[SceneOutcome
     errors: dict[int, BaseException] = {}
     running: dict = {}  # key -> the jobs of that task
     done = distributed.as_completed(with_results=True, raise_errors=False)
-    # each worker thread's share of the batch's pixels (counted as the bundles are never all
-    # made at once: from the jobs, which hold no bundle yet)
-    expected = (os.urandom(8).hex(), sum(job_pixels(job) for job in queue) // threads)
+    batch = os.urandom(8).hex()
+
+    def expected() -> tuple | None:
+        """(this batch, each worker thread's share of its pixels) once known (JobFeed.share)."""
+        share = feed.share(threads)
+        return None if share is None else (batch, share)
 
     def next_task(count: int) -> list[SceneJob]:
         if suspects:
@@ -978,12 +1049,18 @@ def run_dask(jobs: Iterable[SceneJob], client, on_result: Callable[[SceneOutcome
         return task
 
     def submit():
-        # enough tasks for the scheduler to queue them, or else no more than there are threads
-        ahead = least if local and len(running) + len(queue) + len(suspects) >= least else threads
         # scenes a task: a quarter of the scenes left per worker thread, at most CHUNK
-        count = max(1, min(CHUNK, len(queue) // (4 * threads)))
+        count = max(1, min(CHUNK, feed.left() // (4 * threads))) if local else 1
+        # enough tasks for the scheduler to queue them, or else no more than there are threads
+        queued = local and len(running) + feed.left() + len(suspects) >= least
+        if queued and not feed.done and len(running) + len(queue) // count < least:
+            # while the scenes load: a window the scheduler queues, once enough have loaded (the
+            # tasks' scenes follow from how many are left to hand out, not from how fast they load)
+            return
+        ahead = least if queued else threads
         tasks = []
-        while (queue or suspects) and not errors and len(running) + len(tasks) < ahead:
+        while ((len(queue) >= count or feed.done) and queue or suspects) and not errors and \
+                len(running) + len(tasks) < ahead:
             tasks.append(next_task(count))
         if not tasks:
             return
@@ -991,7 +1068,7 @@ def run_dask(jobs: Iterable[SceneJob], client, on_result: Callable[[SceneOutcome
         # group's size at once and queues them all
         keys = [f"glpipe_scene-{os.urandom(8).hex()}" for _ in tasks]
         if local:
-            futures = client.map(run_scenes, tasks, expected=expected, key=keys, pure=False, retries=0)
+            futures = client.map(run_scenes, tasks, expected=expected(), key=keys, pure=False, retries=0)
         else:
             futures = client.map(run_job, [task[0].shipped() for task in tasks], key=keys, pure=False, retries=0)
         for task, future in zip(tasks, futures):
@@ -1010,8 +1087,7 @@ def run_dask(jobs: Iterable[SceneJob], client, on_result: Callable[[SceneOutcome
             else:
                 on_result(crashed_outcome(job, f"{tries[job.index]} times (its Dask worker was lost)"))
 
-    submit()
-    for finished in done.batches():
+    def take(finished: list) -> None:
         for future, result in finished:
             task = running.pop(future.key)
             # told by the result, not by future.status: a worker that dies now, holding this
@@ -1030,6 +1106,17 @@ def run_dask(jobs: Iterable[SceneJob], client, on_result: Callable[[SceneOutcome
                     on_result(message[1])
                 else:
                     errors[job.index] = _raised(message, job, "Dask worker")
+
+    while True:
         submit()
+        if not feed.done:  # the next scene loads while the workers render; results are taken between
+            if done.has_ready():
+                take(done.next_batch(block=False))
+            else:
+                feed.pull()
+        elif done.is_empty():
+            break
+        else:
+            take(done.next_batch(block=True))
     if errors:
         raise errors[min(errors)]

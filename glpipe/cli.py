@@ -318,7 +318,10 @@ def _compare(args) -> int:
     from .scene import load_scene
 
     with _dask_started(args) as dask, _workers_started(args, len(args.scenes)) as pool:
-        scenes = [load_scene(name) for name in args.scenes]  # every input checked before any work
+        # each scene loads as its job is made: a serial run makes them all before it renders,
+        # workers start on the first while the rest load (_compare_scenes writes nothing until
+        # every scene has loaded)
+        scenes = (load_scene(name) for name in args.scenes)
         return _compare_scenes(args, list(args.scenes), scenes, dask=dask, pool=pool)
 
 
@@ -369,13 +372,15 @@ def _dask_started(args):
             close_dask_client(client, local=args.dask == "local")
 
 
-def _compare_scenes(args, names: list[str], scenes: list, texts: list | None = None, dask=None,
+def _compare_scenes(args, names: list[str], scenes, texts: list | None = None, dask=None,
                     pool=None) -> int:
-    """Compare ``scenes`` (loaded already; ``names`` as given, ``texts`` the TOML of scenes that
+    """Compare ``scenes`` (in the order of ``names``, as given; ``texts`` the TOML of scenes that
     are not files) serially, on --jobs worker processes (``pool``: started already, from
     _workers_started) or on a --dask cluster (``dask``: the future of its Client, from
-    _dask_started), then write the pictures, --json, --junit and the
-    --report; --jsonl is written as each scene finishes."""
+    _dask_started), then write the pictures, --json, --junit and the --report; --jsonl is
+    written as each scene finishes. ``scenes`` may load as they are taken (a generator): each
+    job is made as the batch takes it, so that workers start on the first while the rest load,
+    and nothing is written until every scene has loaded (one that cannot is exit 2, as before)."""
     from .batch import SceneJob, job_key
     from .outputs import Outputs
     from .report import check_composite_size, thumb_names, write_junit, write_report
@@ -389,10 +394,8 @@ def _compare_scenes(args, names: list[str], scenes: list, texts: list | None = N
     expected = _read_expectations(args.expect) if args.expect else None
     resumed_records = _read_resume(args.resume) if args.resume else {}
     stems = _unique_stems(names)
-    if args.output or args.out_dir or args.report:
-        for name, scene in zip(names, scenes):
-            check_composite_size(*(args.size or scene.render.size), name)
-    texts = texts or [None] * len(scenes)
+    composites = bool(args.output or args.out_dir or args.report)
+    texts = texts or [None] * len(names)
     with Outputs() as out:
         for folder in filter(None, (args.out_dir, args.report)):
             out.folder(Path(folder))
@@ -415,37 +418,65 @@ def _compare_scenes(args, names: list[str], scenes: list, texts: list | None = N
             return list({os.path.normpath(os.path.abspath(t)): t for t in found}.values())  # --out-dir D --report D
 
         suffixes = tuple(sorted({Path(t).suffix.lower() for t in targets(stems[0])})) if stems else ()
-        jobs = [SceneJob(k, name, stem, _tolerance(args, scene), args.mode, args.size, args.gl, suffixes,
-                         bool(args.report), scene, text=text)
-                for k, (name, stem, scene, text) in enumerate(zip(names, stems, scenes, texts))]
-        keys = {job.index: job_key(job) for job in jobs} if args.jsonl or args.resume else {}
-        resumed = {job.index: resumed_records[(job.name, keys[job.index])] for job in jobs
-                   if (job.name, keys.get(job.index)) in resumed_records}
-        stream = _JsonLines(args.jsonl, append=bool(args.resume) and _same_file(args.jsonl, args.resume))
+        jobs: list = []  # every job made so far, in order
+        keys: dict[int, str] = {}
+        resumed: dict[int, dict] = {}
         metrics_of: dict[int, dict] = {}
-        bar = _progress_bar(len(jobs) - len(resumed), "compare", "scene")
-        try:
+        bar = _progress_bar(len(names), "compare", "scene")
+        stream = None  # --jsonl: opened once every scene has loaded (a scene that cannot loses nothing)
+        early: list = []  # the records of scenes that finished before then
+
+        def make_jobs():
+            """Each scene's job as the batch takes it (its scene loads now); the resumed ones are
+            not run. After the last: --jsonl opens, with the resumed records and those held."""
+            nonlocal stream
+            for k, (name, stem, scene, text) in enumerate(zip(names, stems, scenes, texts)):
+                if composites:
+                    check_composite_size(*(args.size or scene.render.size), name)
+                job = SceneJob(k, name, stem, _tolerance(args, scene), args.mode, args.size, args.gl, suffixes,
+                               bool(args.report), scene, text=text)
+                jobs.append(job)
+                if args.jsonl or args.resume:
+                    keys[k] = job_key(job)
+                record = resumed_records.get((name, keys.get(k)))
+                if record is None:
+                    yield job
+                    continue
+                resumed[k] = record
+                metrics_of[k] = record["metrics"]
+                if bar is not None:
+                    bar.total -= 1
+                    bar.refresh()
+            stream = _JsonLines(args.jsonl, append=bool(args.resume) and _same_file(args.jsonl, args.resume))
             for index, record in sorted(resumed.items()):
-                metrics_of[index] = record["metrics"]
                 if not stream.appending:  # a new --jsonl file holds the whole run
                     stream.write(record)
+            for record in early:
+                stream.write(record)
+            early.clear()
 
+        try:
             def on_result(outcome):
                 metrics_of[outcome.index] = outcome.metrics
                 for target in targets(outcome.stem) if outcome.composite else ():
                     out.write_bytes(target, outcome.composite[Path(target).suffix.lower()])
                 for name, data in outcome.thumbs.items():
                     out.write_bytes(Path(args.report) / name, data)
-                stream.write({"scene": outcome.name, "stem": outcome.stem, "key": keys.get(outcome.index),
-                              "metrics": outcome.metrics})
+                record = {"scene": outcome.name, "stem": outcome.stem, "key": keys.get(outcome.index),
+                          "metrics": outcome.metrics}
+                if stream is None:
+                    early.append(record)
+                else:
+                    stream.write(record)
                 if bar is not None:
                     bar.update()
                     if bar.n == bar.total:
                         bar.refresh()  # the last count shown too (tqdm draws at most every 0.1 s)
 
-            _run_jobs(args, [job for job in jobs if job.index not in resumed], on_result, dask, pool)
+            _run_jobs(args, _Coming(make_jobs(), len(names) - len(resumed_records)), on_result, dask, pool)
         finally:
-            stream.close()
+            if stream is not None:
+                stream.close()
             if bar is not None:
                 bar.close()
         results = {}
@@ -479,7 +510,21 @@ def _compare_scenes(args, names: list[str], scenes: list, texts: list | None = N
     return 0 if passed else 1
 
 
-def _run_jobs(args, jobs: list, on_result, dask=None, pool=None) -> None:
+class _Coming:
+    """Jobs still to be made (a generator), with about how many there will be (``len`` is not
+    known until the last is made; operator.length_hint says it): run_dask sizes its tasks by it."""
+
+    def __init__(self, jobs, count: int):
+        self.jobs, self.count = jobs, max(0, count)
+
+    def __iter__(self):
+        return self.jobs
+
+    def __length_hint__(self) -> int:
+        return self.count
+
+
+def _run_jobs(args, jobs, on_result, dask=None, pool=None) -> None:
     """The jobs serially, on --jobs worker processes (those of ``pool`` when started already),
     or on the --dask cluster (``dask``: the future of its Client; _dask_started closes it)."""
     from .batch import run_dask, run_processes, run_serial
@@ -489,9 +534,12 @@ def _run_jobs(args, jobs: list, on_result, dask=None, pool=None) -> None:
         if dask is None:
             with _dask_started(args) as started:
                 return _run_jobs(args, jobs, on_result, started)
+        # the scenes load once the cluster is up: loading them while it starts delays it as much
         run_dask(jobs, dask.result(), on_result, local=args.dask == "local")
-    elif workers > 1 and len(jobs) > 1:
+    elif pool is not None:
         run_processes(jobs, workers, on_result, pool=pool)
+    elif workers > 1 and len(jobs := list(jobs)) > 1:
+        run_processes(jobs, workers, on_result)
     else:
         run_serial(jobs, on_result)
 

@@ -39,6 +39,20 @@ def render_pair(job, scene):
             os.kill(os.getpid(), signal.SIGKILL)
     return _render_pair(job, scene)
 batch.render_pair = render_pair
+if os.environ.get("GLPIPE_TEST_LATE"):  # a scene whose stem starts with "late" loads only after a render
+    import time
+    import glpipe.scene as scene_module
+    _load_scene = scene_module.load_scene
+    def load_scene(name, *args, **kwargs):
+        if os.path.basename(str(name)).startswith("late"):
+            marks = os.environ["GLPIPE_TEST_MARKS"]
+            deadline = time.monotonic() + 60
+            while not os.path.exists(os.path.join(marks, "rendered.log")) and time.monotonic() < deadline:
+                time.sleep(0.01)
+            with open(os.path.join(marks, "late.log"), "a") as log:
+                log.write("after a render" if os.path.exists(os.path.join(marks, "rendered.log")) else "nothing rendered")
+        return _load_scene(name, *args, **kwargs)
+    scene_module.load_scene = load_scene
 """
 
 
@@ -228,17 +242,81 @@ def test_workers_take_the_meshes_the_parent_parsed(corpus, tmp_path, monkeypatch
     assert results(got) == results(want + want)
 
 
-def test_a_scene_that_fails_to_load_stops_the_started_workers_before_any_work(corpus, tmp_path):
-    """--jobs starts its workers before the scenes load; a scene the loader refuses still exits
-    2 with one line naming it, no scene is rendered and nothing is written."""
+def test_the_workers_start_on_the_first_scenes_while_the_rest_load(corpus, tmp_path):
+    """--jobs: the last scene's load waits (the test hook, up to a minute) until a worker has
+    rendered a scene, which happens only if the batch hands out scenes as they load. The results
+    are still those of every scene, in order."""
+    env, marks = hook_env(tmp_path)
+    env["GLPIPE_TEST_LATE"] = "1"
+    late = tmp_path / "late.toml"
+    late.write_text((corpus / "phong_sphere.toml").read_text())
+    scenes = [corpus / "phong_sphere.toml", corpus / "volume_box.toml", late]
+    result = run_cli("compare", *scenes, *SIZE, "--jobs", "2", "--json", tmp_path / "m.json", env=env)
+    assert result.returncode in (0, 1), result.stderr
+    assert (marks / "late.log").read_text() == "after a render"
+    assert list(json.loads((tmp_path / "m.json").read_text())["scenes"]) == [str(p) for p in scenes]
+
+
+def test_dask_tasks_go_out_while_the_scenes_still_load(corpus, monkeypatch):
+    """run_dask takes its jobs as they are made: the last is made only once a worker (a thread
+    of an in-process cluster, so that this test sees it) has rendered a scene of the first."""
+    import logging
+    import threading
+
+    import distributed
+
+    from glpipe import batch
+    from glpipe.cpu import kernels
+    from glpipe.scene import load_scene
+
+    rendered = threading.Event()
+    render_pair = batch.render_pair
+
+    def noting(job, scene):
+        rendered.set()
+        return render_pair(job, scene)
+
+    monkeypatch.setattr(batch, "render_pair", noting)
+    # the tasks run in this process: what they tell the reference of the batch stays in the test
+    monkeypatch.setattr(kernels, "_state", dict(kernels._state))
+    names = ["phong_sphere", "volume_box", "textured_mesh"]
+    waited = []
+
+    def jobs():
+        for k, name in enumerate(names):
+            if k == len(names) - 1:
+                waited.append(rendered.wait(60))
+            yield batch.SceneJob(k, name, name, None, "tolerance", (16, 16), None, (), False,
+                                 load_scene(corpus / f"{name}.toml"))
+
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None,
+                                  silence_logs=logging.CRITICAL) as cluster, distributed.Client(cluster) as client:
+        outcomes = []
+        batch.run_dask(jobs(), client, outcomes.append, local=True)
+    assert waited == [True]
+    assert sorted(o.index for o in outcomes) == [0, 1, 2] and all(o.error is None for o in outcomes)
+
+
+@pytest.mark.parametrize("way", [["--jobs", "2"], ["--dask", "local", "--jobs", "2"]], ids=["jobs", "dask"])
+def test_a_scene_that_fails_to_load_late_is_exit_2_and_nothing_is_written(corpus, tmp_path, way):
+    """The workers start on the first scenes while the rest load; a scene the loader refuses,
+    after them, is still exit 2 with one line naming it, and nothing is written: no --json, no
+    picture, and the --jsonl file of an earlier run is left as it was (it opens only once every
+    scene has loaded)."""
     env, marks = hook_env(tmp_path)
     bad = tmp_path / "bad.toml"
     bad.write_text((corpus / "phong_sphere.toml").read_text() + "\n[camera]\nfov_y = 400\n")
-    result = run_cli("compare", corpus / "phong_sphere.toml", corpus / "volume_box.toml", bad, *SIZE, "--jobs", "2",
-                     "--json", tmp_path / "m.json", env=env)
+    # many scenes before it, so that the workers have some in hand when it loads
+    scenes = [corpus / "phong_sphere.toml", corpus / "volume_box.toml", *(corpus / f"{pad}.toml" for pad in PADS)]
+    earlier = tmp_path / "m.jsonl"
+    earlier.write_text('{"scene": "an earlier run"}\n')
+    result = run_cli("compare", *scenes, bad, *SIZE, *way, "--json", tmp_path / "m.json", "--jsonl", earlier,
+                     "--out-dir", tmp_path / "pictures", env=env)
     assert result.returncode == 2, result.stderr
     assert len(result.stderr.strip().splitlines()) == 1 and "bad.toml" in result.stderr
-    assert not (marks / "rendered.log").exists() and not (tmp_path / "m.json").exists()
+    assert not (tmp_path / "m.json").exists() and not (tmp_path / "pictures").exists()
+    assert earlier.read_text() == '{"scene": "an earlier run"}\n'
+    assert "bad" not in ((marks / "rendered.log").read_text() if (marks / "rendered.log").exists() else "")
 
 
 def test_dask_local_cluster_gives_the_serial_results_through_killed_and_crashed_workers(serial, corpus, tmp_path):

@@ -499,6 +499,7 @@ def test_kernels_come_on_by_themselves_once_enough_pixels_are_rendered(monkeypat
     """GLPIPE_KERNELS unset: numba's start is paid only once the process has rendered
     AUTO_PIXELS pixels with the reference; "1" turns the kernels on at once, "0" never."""
     monkeypatch.setitem(kernels._state, "pixels", 0)
+    monkeypatch.setitem(kernels._state, "held", False)
     saved = kernels.use(None)
     try:
         monkeypatch.delenv("GLPIPE_KERNELS", raising=False)

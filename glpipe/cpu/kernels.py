@@ -7,9 +7,9 @@ renders scenes both ways). What a kernel cannot do identically stays in numpy: `
 float32 is numpy's own vectorised power, which differs from the C library's ``powf`` in the
 last bit, so lighting is split around it.
 
-numba is optional (``pip install glpipe[fast]``). Its start costs about a second and a half in
-a new process (importing numba, then loading the cached machine code; ``cache=True`` keeps it
-on disk, so nothing is compiled twice), which one small render does not win back. So by
+numba is optional (``pip install glpipe[fast]``). Its start costs about a second of CPU in a
+new process (importing numba, then loading the cached machine code; ``cache=True`` keeps it on
+disk, so nothing is compiled twice), which one small render does not win back. So by
 default (``GLPIPE_KERNELS`` unset) the kernels come on once the process has rendered
 AUTO_PIXELS pixels with the reference (long validation runs, the benchmarks); until then, and
 without numba, every stage runs its numpy form. ``GLPIPE_KERNELS=1`` turns them on from the
@@ -19,9 +19,10 @@ from __future__ import annotations
 
 import os
 
-# pixels rendered by the reference in this process before the kernels pay for numba's start
-# (measured: ~1.5 s to start; the kernels save ~0.2 s per million pixels of a lit sphere)
-AUTO_PIXELS = 8_000_000
+# frame pixels a process renders with the reference for the kernels to pay for numba's start
+# (benchmarks/bench_kernel_switch.py, the shipped scenes at 256x256, CPU seconds on minus off:
+# +0.67 s at 0.7 M pixels, +0.29 at 1.8 M, -0.06 at 3.5 M, -2.07 at 6.6 M)
+AUTO_PIXELS = 3_000_000
 
 # pixels: rendered so far; held: a batch too small to pay for the kernels is being rendered (expect)
 _state: dict = {"pixels": 0, "held": False}
