@@ -569,6 +569,8 @@ class JobFeed:
         import operator
 
         self.expected = operator.length_hint(jobs, 0)  # how many jobs are coming, where known
+        # the frames' pixels of all of them, where known before their scenes load (one size for all)
+        self.pixels_hint = getattr(jobs, "pixels_hint", None)
         self._source = iter(jobs)
         self.queue: deque = deque()
         self.done = False
@@ -597,11 +599,15 @@ class JobFeed:
 
     def share(self, workers: int) -> int | None:
         """Each of ``workers`` workers' share of the batch's pixels (what kernels.expect is told)
-        once it is known: when the last job is made, or before, once the jobs made so far are
-        enough for the kernels to pay (AUTO_PIXELS; the share can then only grow). None before."""
+        once it is known: when the last job is made, or from the start where the jobs said their
+        pixels beforehand (``pixels_hint``: one render size for all), or once the jobs made so
+        far are enough for the kernels to pay (AUTO_PIXELS; the share can then only grow). None
+        before."""
         share = self.pixels // max(1, workers)
         if self.done:
             return share
+        if self.pixels_hint is not None:
+            return self.pixels_hint // max(1, workers)
         from .cpu.kernels import AUTO_PIXELS
 
         return share if share >= AUTO_PIXELS else None

@@ -473,7 +473,9 @@ def _compare_scenes(args, names: list[str], scenes, texts: list | None = None, d
                     if bar.n == bar.total:
                         bar.refresh()  # the last count shown too (tqdm draws at most every 0.1 s)
 
-            _run_jobs(args, _Coming(make_jobs(), len(names) - len(resumed_records)), on_result, dask, pool)
+            coming = len(names) - len(resumed_records)  # at least: a record may be another scene's
+            _run_jobs(args, _Coming(make_jobs(), coming, args.size[0] * args.size[1] * coming if args.size else None),
+                      on_result, dask, pool)
         finally:
             if stream is not None:
                 stream.close()
@@ -512,10 +514,11 @@ def _compare_scenes(args, names: list[str], scenes, texts: list | None = None, d
 
 class _Coming:
     """Jobs still to be made (a generator), with about how many there will be (``len`` is not
-    known until the last is made; operator.length_hint says it): run_dask sizes its tasks by it."""
+    known until the last is made; operator.length_hint says it: run_dask sizes its tasks by it)
+    and, with --size, their frames' pixels (``pixels_hint``: the workers' kernels decide at once)."""
 
-    def __init__(self, jobs, count: int):
-        self.jobs, self.count = jobs, max(0, count)
+    def __init__(self, jobs, count: int, pixels: int | None = None):
+        self.jobs, self.count, self.pixels_hint = jobs, max(0, count), pixels
 
     def __iter__(self):
         return self.jobs

@@ -531,3 +531,36 @@ def test_resume_refuses_a_file_that_is_not_jsonl(tmp_path):
     bad.write_text("not json\n{}\n")
     result = run_cli("compare", SCENES / "phong_sphere.toml", *SIZE, "--resume", bad)
     assert result.returncode == 2 and result.stderr.startswith(f"glpipe: error: {bad}:1: expected a line of glpipe compare")
+
+
+def test_a_feed_tells_the_workers_share_as_soon_as_it_is_known():
+    """JobFeed.share: None while the scenes made so far are too few for the kernels to pay and
+    more are coming; the share once they are enough (it can only grow), or at once where the
+    jobs said their pixels beforehand (--size), and the exact share after the last."""
+    from glpipe.batch import JobFeed, SceneJob
+    from glpipe.cpu.kernels import AUTO_PIXELS
+
+    side = 512  # 262144 pixels a frame
+    jobs = [SceneJob(k, f"s{k}", f"s{k}", None, size=(side, side)) for k in range(2 * AUTO_PIXELS // side ** 2 + 3)]
+    feed = JobFeed(iter(jobs))
+    feed.pull()
+    assert feed.share(2) is None  # one frame of a batch whose size is not known yet
+    while feed.pixels < 2 * AUTO_PIXELS:
+        feed.pull()
+    assert feed.share(2) == feed.pixels // 2 >= AUTO_PIXELS
+    while feed.pull():
+        pass
+    assert feed.done and feed.share(2) == len(jobs) * side ** 2 // 2
+
+    class Said:  # what compare's jobs say of themselves with --size
+        pixels_hint = len(jobs) * side ** 2
+
+        def __iter__(self):
+            return iter(jobs)
+
+    told = JobFeed(Said())
+    told.pull()
+    assert told.share(2) == len(jobs) * side ** 2 // 2
+    small = JobFeed(iter(jobs[:2]))
+    small.pull(), small.pull(), small.pull()
+    assert small.done and small.share(2) == side ** 2  # below AUTO_PIXELS: told, so held off
