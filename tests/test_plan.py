@@ -269,3 +269,20 @@ diffuse = [0.9, 0.5, 0.2]
     g, c = gpu.render(scene), glpipe.render(scene, backend="cpu")
     assert g.coverage.sum() == 0 and (c.color != c.color[0, 0]).any()  # transparent: no depth written
     assert np.array_equal(g.color, c.color)
+
+
+def test_a_colour_mask_the_reference_does_not_draw_is_refused_not_ignored(gpu):
+    """glColorMask: the GPU writes only the channels a draw's state lets through; the reference
+    draws every channel, so a plan with another mask is refused rather than drawn wrong."""
+    scene = glpipe.load_scene(SCENES / "phong_sphere.toml").with_size((32, 24))
+    the_plan = planning.plan(scene)
+    opaque = next(p for p in the_plan.passes if p.name == "opaque")
+    red_only = [dataclasses.replace(d, state=dataclasses.replace(d.state, color_mask=(True, False, False, True)))
+                for d in opaque.draws]
+    masked = with_draws(the_plan, red_only)
+    whole, only = gpu.execute(the_plan), gpu.execute(masked)
+    drawn = (whole.color != only.color).any(axis=2)
+    assert drawn.any() and np.array_equal(only.color[..., 0], whole.color[..., 0])
+    assert (only.color[..., 1:3][drawn] == only.color[0, 0, 1:3]).all()  # green and blue kept the clear colour's
+    with pytest.raises(NotImplementedError, match="glColorMask"):
+        pipeline.execute(masked)

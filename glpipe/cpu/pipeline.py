@@ -279,6 +279,9 @@ def run_pass(p, framebuffer: Framebuffer, rendered: dict, witness: Witness | Non
     batch = None  # (visibility buffer, records) of the deferred draws not yet resolved
     first = 0
     for item in p.draws:
+        if item.state.color_mask != (True, True, True, True):  # refused, never drawn as if every channel were on
+            raise NotImplementedError(f"the reference writes every colour channel (glColorMask all true), "
+                                      f"not {item.state.color_mask}")
         kind = item.program.fragment
         deferred = kind in ("mesh.frag", "id.frag") and not item.state.blend.enabled and (
             not item.state.depth.test or item.state.depth.write)

@@ -189,6 +189,9 @@ class GpuRenderer:
             elif name == "color_mask":
                 attachments = len(fbo.color_attachments)
                 fbo.color_mask = value if attachments == 1 else (value,) * attachments
+                # moderngl applies a framebuffer's colour mask when it is used (its depth mask at
+                # once): used again, with its own viewport and scissor, as they were set
+                fbo.use()
             else:
                 setattr(ctx, name, value)
             self._state[name] = value
