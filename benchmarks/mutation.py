@@ -651,7 +651,9 @@ def run_one(name: str, tmp: Path, baseline: Path | None, mode: str | None, threa
         command += ["--baseline", str(baseline)]
     if mode:
         command += ["--mode", mode]
-    env = dict(os.environ, GLPIPE_THREADS=str(threads), PYTHONWARNINGS="ignore")
+    # TMPDIR: a mutant's internal errors leave their tracebacks (glpipe-crash-*.txt) in the
+    # study's scratch folder, removed with it, not in /tmp
+    env = dict(os.environ, GLPIPE_THREADS=str(threads), PYTHONWARNINGS="ignore", TMPDIR=str(tmp))
     t0 = time.perf_counter()
     try:
         proc = subprocess.run(command, capture_output=True, text=True, timeout=timeout, env=env, cwd=ROOT)
