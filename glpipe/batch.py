@@ -569,7 +569,7 @@ class JobFeed:
         import operator
 
         self.expected = operator.length_hint(jobs, 0)  # how many jobs are coming, where known
-        # the frames' pixels of all of them, where known before their scenes load (one size for all)
+        # at least this many frame pixels are coming, where known before the scenes load
         self.pixels_hint = getattr(jobs, "pixels_hint", None)
         self._source = iter(jobs)
         self.queue: deque = deque()
@@ -599,18 +599,18 @@ class JobFeed:
 
     def share(self, workers: int) -> int | None:
         """Each of ``workers`` workers' share of the batch's pixels (what kernels.expect is told)
-        once it is known: when the last job is made, or from the start where the jobs said their
-        pixels beforehand (``pixels_hint``: one render size for all), or once the jobs made so
-        far are enough for the kernels to pay (AUTO_PIXELS; the share can then only grow). None
-        before."""
+        once it is known: when the last job is made, or before, once it is known to be enough
+        for the kernels to pay (AUTO_PIXELS): by the jobs made so far, or from the start by what
+        the jobs said of their pixels beforehand (``pixels_hint``, at least that many: with
+        --size, the scenes that cannot be resumed). A lower bound never holds the kernels off.
+        None before."""
         share = self.pixels // max(1, workers)
         if self.done:
             return share
-        if self.pixels_hint is not None:
-            return self.pixels_hint // max(1, workers)
         from .cpu.kernels import AUTO_PIXELS
 
-        return share if share >= AUTO_PIXELS else None
+        hinted = (self.pixels_hint or 0) // max(1, workers)
+        return max(share, hinted) if max(share, hinted) >= AUTO_PIXELS else None
 
 
 def expect_pixels(pixels: int) -> Callable[[], None]:
@@ -743,6 +743,8 @@ def run_processes(jobs: Iterable[SceneJob], workers: int, on_result: Callable[[S
     if own:
         pool = WorkerPool(min(workers, max(feed.expected, 1)) if feed.expected else workers, queue[0].gl)
     live = pool.workers
+    for worker in live:  # a pool's workers are told each batch's share (a pool may run several)
+        worker.told = False
 
     def brief(worker: _Worker) -> _Worker:
         """Tell the worker its share of the batch, once known, so that it starts numba at once
@@ -763,27 +765,29 @@ def run_processes(jobs: Iterable[SceneJob], workers: int, on_result: Callable[[S
             live.append(brief(pool.spawn()))
 
     def fill() -> None:
-        """Give each worker a scene, and a second while there are scenes enough for every
-        worker (at the end, no scene waits behind another's); one found dead while idle is
-        replaced."""
+        """Give each worker a scene, then a second to each while there are scenes enough for
+        every worker (at the end, no scene waits behind another's; while scenes still load, as
+        far as their number is known); one found dead while idle is replaced."""
         nonlocal lost
-        k = 0
-        while k < len(live):  # a replacement joins the end of the list, and is given scenes too
-            worker = live[k]
-            k += 1
-            while queue and not errors and (not worker.jobs or (len(worker.jobs) < DEPTH and
-                                                                (len(queue) >= len(live) or not feed.done))):
-                job = queue.popleft()
-                if worker.give(job):
-                    continue
-                queue.appendleft(job)
-                if not worker.jobs:
-                    lost += 1
-                    if lost > 4 * max(1, workers):  # they die as they start: no scene is to blame
-                        raise GlpipeError(f"--jobs: worker processes exit as they start ({_died(worker.process)})")
-                    replace(worker)
-                    k -= 1
-                break  # one with scenes in hand: its death is taken in turn below
+        more = not feed.done and (not feed.expected or feed.made < feed.expected)  # still to load
+        for held in range(1, DEPTH + 1):  # first scenes to every idle worker, then second ones
+            k = 0
+            while k < len(live):  # a replacement joins the end of the list, and is given scenes too
+                worker = live[k]
+                k += 1
+                while queue and not errors and len(worker.jobs) < held and (
+                        held == 1 or len(queue) >= len(live) or more):
+                    job = queue.popleft()
+                    if worker.give(job):
+                        continue
+                    queue.appendleft(job)
+                    if not worker.jobs:
+                        lost += 1
+                        if lost > 4 * max(1, workers):  # they die as they start: no scene is to blame
+                            raise GlpipeError(f"--jobs: worker processes exit as they start ({_died(worker.process)})")
+                        replace(worker)
+                        k -= 1
+                    break  # one with scenes in hand: its death is taken in turn below
 
     try:
         for worker in live:
@@ -1021,14 +1025,21 @@ def run_dask(jobs: Iterable[SceneJob], client, on_result: Callable[[SceneOutcome
     scene on which workers die ``attempts`` times is that scene's error. The bundles of a
     thousand scenes are never all in memory at once.
 
-    The jobs are made as they are taken: while they still are, a window the scheduler queues
-    goes out as soon as enough have been made, and finished tasks are taken between the jobs
-    made."""
+    ``client`` may be a Future of the Client (the command line's cluster, still starting): the
+    jobs are made meanwhile. They are made as they are taken: while they still are, a window
+    the scheduler queues goes out as soon as enough have been made, and finished tasks are
+    taken between the jobs made."""
     distributed = _distributed()
+    from concurrent.futures import Future
+
     from distributed.scheduler import KilledWorker
 
     feed = JobFeed(jobs)
     queue = feed.queue
+    if isinstance(client, Future):  # the cluster still starting: the scenes load meanwhile, so
+        while not client.done() and feed.pull():  # one that cannot is said first, as serially
+            pass
+        client = client.result()
     suspects: deque = deque()  # scenes of a task whose worker died: from now on one a task
     threads = max(1, sum(client.nthreads().values()))
     least = 2 * threads + 2  # the scheduler queues a group of more tasks than twice its threads

@@ -429,7 +429,7 @@ def _compare_scenes(args, names: list[str], scenes, texts: list | None = None, d
         def make_jobs():
             """Each scene's job as the batch takes it (its scene loads now); the resumed ones are
             not run. After the last: --jsonl opens, with the resumed records and those held."""
-            nonlocal stream
+            nonlocal stream, bar
             for k, (name, stem, scene, text) in enumerate(zip(names, stems, scenes, texts)):
                 if composites:
                     check_composite_size(*(args.size or scene.render.size), name)
@@ -447,6 +447,9 @@ def _compare_scenes(args, names: list[str], scenes, texts: list | None = None, d
                 if bar is not None:
                     bar.total -= 1
                     bar.refresh()
+                    if bar.total < 2:  # as _progress_bar would have made none
+                        bar.close()
+                        bar = None
             stream = _JsonLines(args.jsonl, append=bool(args.resume) and _same_file(args.jsonl, args.resume))
             for index, record in sorted(resumed.items()):
                 if not stream.appending:  # a new --jsonl file holds the whole run
@@ -473,7 +476,8 @@ def _compare_scenes(args, names: list[str], scenes, texts: list | None = None, d
                     if bar.n == bar.total:
                         bar.refresh()  # the last count shown too (tqdm draws at most every 0.1 s)
 
-            coming = len(names) - len(resumed_records)  # at least: a record may be another scene's
+            # at least this many: the scenes with no record (a record may be of other settings)
+            coming = len(names) - len({name for name, _ in resumed_records} & set(names))
             _run_jobs(args, _Coming(make_jobs(), coming, args.size[0] * args.size[1] * coming if args.size else None),
                       on_result, dask, pool)
         finally:
@@ -513,9 +517,10 @@ def _compare_scenes(args, names: list[str], scenes, texts: list | None = None, d
 
 
 class _Coming:
-    """Jobs still to be made (a generator), with about how many there will be (``len`` is not
+    """Jobs still to be made (a generator), with at least how many there will be (``len`` is not
     known until the last is made; operator.length_hint says it: run_dask sizes its tasks by it)
-    and, with --size, their frames' pixels (``pixels_hint``: the workers' kernels decide at once)."""
+    and, with --size, at least their frames' pixels (``pixels_hint``: the workers' kernels may
+    come on at once)."""
 
     def __init__(self, jobs, count: int, pixels: int | None = None):
         self.jobs, self.count, self.pixels_hint = jobs, max(0, count), pixels
@@ -537,8 +542,7 @@ def _run_jobs(args, jobs, on_result, dask=None, pool=None) -> None:
         if dask is None:
             with _dask_started(args) as started:
                 return _run_jobs(args, jobs, on_result, started)
-        # the scenes load once the cluster is up: loading them while it starts delays it as much
-        run_dask(jobs, dask.result(), on_result, local=args.dask == "local")
+        run_dask(jobs, dask, on_result, local=args.dask == "local")  # the scenes load while it starts
     elif pool is not None:
         run_processes(jobs, workers, on_result, pool=pool)
     elif workers > 1 and len(jobs := list(jobs)) > 1:

@@ -27,6 +27,8 @@ def render_pair(job, scene):
         log.write(job.stem + "\\n")
     with open(os.path.join(marks, "paths.log"), "a") as log:
         log.write(str(scene.path) + "\\n")
+    with open(os.path.join(marks, "pids.log"), "a") as log:
+        log.write(f"{job.stem} {os.getpid()}\\n")
     if job.stem.startswith("crash"):
         os.kill(os.getpid(), signal.SIGKILL)
     if job.stem.startswith("raising"):
@@ -39,6 +41,12 @@ def render_pair(job, scene):
             os.kill(os.getpid(), signal.SIGKILL)
     return _render_pair(job, scene)
 batch.render_pair = render_pair
+_expect_pixels = batch.expect_pixels
+def expect_pixels(pixels):
+    with open(os.path.join(os.environ["GLPIPE_TEST_MARKS"], "expect.log"), "a") as log:
+        log.write(f"{os.getpid()} {pixels}\\n")
+    return _expect_pixels(pixels)
+batch.expect_pixels = expect_pixels
 if os.environ.get("GLPIPE_TEST_LATE"):  # a scene whose stem starts with "late" loads only after a render
     import time
     import glpipe.scene as scene_module
@@ -561,6 +569,37 @@ def test_a_feed_tells_the_workers_share_as_soon_as_it_is_known():
     told = JobFeed(Said())
     told.pull()
     assert told.share(2) == len(jobs) * side ** 2 // 2
+    Said.pixels_hint = side ** 2  # at least one frame (--resume: the rest may be done): no verdict yet
+    low = JobFeed(Said())
+    low.pull()
+    assert low.share(2) is None
     small = JobFeed(iter(jobs[:2]))
     small.pull(), small.pull(), small.pull()
     assert small.done and small.share(2) == side ** 2  # below AUTO_PIXELS: told, so held off
+
+
+def test_two_scenes_go_to_two_workers_and_a_pool_is_told_each_batch(corpus, tmp_path, monkeypatch):
+    """While scenes still load, no worker takes a second scene while another has none; a pool
+    that runs two batches tells its workers the share of each (kernels.expect, once a batch)."""
+    env, marks = hook_env(tmp_path)
+    result = run_cli("compare", corpus / "phong_sphere.toml", corpus / "volume_box.toml", *SIZE, "--jobs", "2",
+                     env=env)
+    assert result.returncode in (0, 1), result.stderr
+    pids = dict(line.split() for line in (marks / "pids.log").read_text().splitlines())
+    assert len(set(pids.values())) == 2, pids
+
+    from glpipe.batch import SceneJob, WorkerPool, run_processes
+    from glpipe.scene import load_scene
+
+    (marks / "expect.log").unlink()
+    for key, value in env.items():
+        monkeypatch.setenv(key, value)  # the hook in the spawned workers
+    scene = load_scene(corpus / "phong_sphere.toml")
+    outcomes = []
+    with WorkerPool(2) as pool:
+        for size in ((16, 16), (24, 24)):
+            jobs = [SceneJob(k, f"s{k}", f"s{k}", None, "tolerance", size, None, (), False, scene) for k in range(2)]
+            run_processes(jobs, 2, outcomes.append, pool=pool)
+    told = [line.split() for line in (marks / "expect.log").read_text().splitlines()]
+    assert sorted(int(pixels) for _, pixels in told) == [16 * 16, 16 * 16, 24 * 24, 24 * 24]
+    assert len(outcomes) == 4
