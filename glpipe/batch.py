@@ -741,18 +741,17 @@ def run_processes(jobs: Iterable[SceneJob], workers: int, on_result: Callable[[S
         return
     own = pool is None
     if own:
-        pool = WorkerPool(min(workers, max(feed.expected, 1)) if feed.expected else workers, queue[0].gl)
+        pool = WorkerPool(min(workers, feed.expected or workers), queue[0].gl)
     live = pool.workers
     for worker in live:  # a pool's workers are told each batch's share (a pool may run several)
         worker.told = False
 
-    def brief(worker: _Worker) -> _Worker:
+    def brief(worker: _Worker) -> None:
         """Tell the worker its share of the batch, once known, so that it starts numba at once
         or not at all (JobFeed.share)."""
         share = None if worker.told else feed.share(len(live))
         if share is not None:
             worker.told = worker.send(("expect", share))
-        return worker
 
     tries: dict[int, int] = {}
     errors: dict[int, BaseException] = {}
@@ -762,12 +761,13 @@ def run_processes(jobs: Iterable[SceneJob], workers: int, on_result: Callable[[S
         live.remove(worker)
         worker.close(0)
         if (queue or not feed.done) and not errors:
-            live.append(brief(pool.spawn()))
+            live.append(pool.spawn())
 
     def fill() -> None:
-        """Give each worker a scene, then a second to each while there are scenes enough for
-        every worker (at the end, no scene waits behind another's; while scenes still load, as
-        far as their number is known); one found dead while idle is replaced."""
+        """Tell each worker its share once known (brief), give each a scene, then a second to
+        each while there are scenes enough for every worker (at the end, no scene waits behind
+        another's; while scenes still load, as far as their number is known); one found dead
+        while idle is replaced."""
         nonlocal lost
         more = not feed.done and (not feed.expected or feed.made < feed.expected)  # still to load
         for held in range(1, DEPTH + 1):  # first scenes to every idle worker, then second ones
@@ -775,6 +775,7 @@ def run_processes(jobs: Iterable[SceneJob], workers: int, on_result: Callable[[S
             while k < len(live):  # a replacement joins the end of the list, and is given scenes too
                 worker = live[k]
                 k += 1
+                brief(worker)
                 while queue and not errors and len(worker.jobs) < held and (
                         held == 1 or len(queue) >= len(live) or more):
                     job = queue.popleft()
@@ -790,8 +791,6 @@ def run_processes(jobs: Iterable[SceneJob], workers: int, on_result: Callable[[S
                     break  # one with scenes in hand: its death is taken in turn below
 
     try:
-        for worker in live:
-            brief(worker)
         while True:
             fill()
             busy = [w for w in live if w.jobs]
@@ -800,8 +799,6 @@ def run_processes(jobs: Iterable[SceneJob], workers: int, on_result: Callable[[S
                 ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy], timeout=0))
                 if not ready:
                     feed.pull()
-                    for worker in live:
-                        brief(worker)
                     continue
             elif not busy:
                 break
@@ -1076,7 +1073,8 @@ def run_dask(jobs: Iterable[SceneJob], client, on_result: Callable[[SceneOutcome
             return
         ahead = least if queued else threads
         tasks = []
-        while ((len(queue) >= count or feed.done) and queue or suspects) and not errors and \
+        # while scenes load, only tasks of ``count`` scenes; a dead worker's suspects always
+        while (suspects or queue and (len(queue) >= count or feed.done)) and not errors and \
                 len(running) + len(tasks) < ahead:
             tasks.append(next_task(count))
         if not tasks:

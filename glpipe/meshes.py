@@ -348,14 +348,20 @@ def validate_params(mesh: str, table) -> tuple:
 
 # meshes another process parsed already, by load_mesh's arguments: a batch's worker process is
 # handed the mesh files its parent loaded with the scenes (hand_over), so that it does not import
-# trimesh and parse them again
+# trimesh and parse them again; the newest HANDED_OVER_MAX are kept (as many as load_mesh caches:
+# a long-lived Dask worker is handed the meshes of batch after batch), an older one is read anew
 _HANDED_OVER: dict[tuple, "Mesh"] = {}
+HANDED_OVER_MAX = 64
 
 
 def hand_over(meshes: dict[tuple, "Mesh"]) -> None:
     """Take meshes parsed by another process: {(name, params, path, winding): Mesh}, as
     load_mesh's arguments; load_mesh returns them instead of reading their files."""
-    _HANDED_OVER.update(meshes)
+    for key, mesh in meshes.items():
+        _HANDED_OVER.pop(key, None)  # newest last
+        _HANDED_OVER[key] = mesh
+    while len(_HANDED_OVER) > HANDED_OVER_MAX:
+        del _HANDED_OVER[next(iter(_HANDED_OVER))]
 
 
 @functools.lru_cache(maxsize=64)

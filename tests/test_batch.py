@@ -603,3 +603,20 @@ def test_two_scenes_go_to_two_workers_and_a_pool_is_told_each_batch(corpus, tmp_
     told = [line.split() for line in (marks / "expect.log").read_text().splitlines()]
     assert sorted(int(pixels) for _, pixels in told) == [16 * 16, 16 * 16, 24 * 24, 24 * 24]
     assert len(outcomes) == 4
+
+
+def test_a_worker_keeps_only_the_newest_meshes_it_was_handed(monkeypatch):
+    """meshes.hand_over keeps the newest HANDED_OVER_MAX meshes (a long-lived Dask worker is
+    handed batch after batch); load_mesh reads an older one's file anew."""
+    from glpipe import meshes
+
+    monkeypatch.setattr(meshes, "_HANDED_OVER", {})
+    cube = meshes.load_mesh("box")
+    keys = [("file", (), f"/nowhere/{k}.obj", "auto") for k in range(meshes.HANDED_OVER_MAX + 5)]
+    meshes.hand_over({keys[0]: cube})
+    meshes.hand_over({key: cube for key in keys[1:]})
+    meshes.hand_over({keys[5]: cube})  # handed again: the newest
+    assert len(meshes._HANDED_OVER) == meshes.HANDED_OVER_MAX
+    assert all(key not in meshes._HANDED_OVER for key in keys[:5])
+    assert keys[5] in meshes._HANDED_OVER and keys[-1] in meshes._HANDED_OVER
+    assert list(meshes._HANDED_OVER)[-1] == keys[5]
